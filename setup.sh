@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# One-time (idempotent) set-up from a fresh clone: the Python environment in .venv with modelgen and
+# its test, plot and benchmark extras, and the AMPL-interfaced Ipopt driver in solver_bin/bin/ipopt.
+set -euo pipefail
+cd "$(dirname "$0")"
+python3 -m venv --help >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq python3-venv; }
+[ -x .venv/bin/python ] || python3 -m venv .venv
+stamp=.venv/.modelgen-installed
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+  echo "setup: installing modelgen and its extras into .venv"
+  .venv/bin/python -m pip install -q --upgrade pip
+  .venv/bin/python -m pip install -q -e ".[test,plots,bench]"
+  touch "$stamp"
+fi
+bash solver_bin/setup.sh
