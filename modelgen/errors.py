@@ -37,6 +37,10 @@ class SolverNotFoundError(SolverError):
     """The solver executable does not exist; the message says how to build or name one."""
 
 
+class SolverOptionError(SolverError):
+    """A solver option is malformed (options are written ``key=value``)."""
+
+
 class SolverFailedError(SolverError):
     """The solver crashed, was killed, or wrote no .sol; the message keeps the end of its log."""
 

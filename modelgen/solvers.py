@@ -30,8 +30,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError,
-                             SolverFailedError, SolverNotFoundError, SolverTimeoutError)
+from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
+                             SolverNotFoundError, SolverOptionError, SolverTimeoutError)
 from modelgen.sol import SolFile, read_sol
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -152,7 +152,7 @@ def parse_options(texts: Sequence[str]) -> dict[str, str]:
     for text in texts:
         key, sep, value = text.partition("=")
         if not sep or not key.strip():
-            raise ModelgenError(f"solver option {text!r} must be written key=value")
+            raise SolverOptionError(f"solver option {text!r} must be written key=value")
         options[key.strip()] = value.strip()
     return options
 
@@ -441,10 +441,6 @@ def _slice(flat: np.ndarray, layout: dict[str, tuple[int, tuple[int, ...]]], ite
     return flat[start:start + int(np.prod(shape, dtype=np.int64))].reshape(shape).copy()
 
 
-def _layout(registry: Mapping[str, Any]) -> dict[str, tuple[int, tuple[int, ...]]]:
-    return {name: (int(item.start), tuple(item.shape)) for name, item in registry.items()}
-
-
 def _to_model_order(values: np.ndarray, returned: int, perm: np.ndarray, size: int) -> np.ndarray:
     """``.nl``-ordered values into model order (``out[perm[j]] = values[j]``); NaN where nothing came back."""
     out = np.full(size, np.nan)
@@ -531,7 +527,7 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
         _save_log(stub, run)
         raise
     result = _result(run, sol, solver_path, objective, x_flat, duals_flat, times,
-                     variables=_layout(model.variables), constraints=_layout(model.constraints))
+                     variables=nlmap.variables, constraints=nlmap.constraints)
     if keep or not made:
         _save_log(stub, run)
         result.run_dir = folder
@@ -541,7 +537,8 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
 
 
 def _safe_name(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", str(name)) or "model"
+    """A file stub from a model name: no dots (they would read as a file suffix), nothing a shell minds."""
+    return re.sub(r"[^A-Za-z0-9_-]", "_", str(name)) or "model"
 
 
 def _run_folder(run_dir: str | os.PathLike | None) -> tuple[Path, bool]:

@@ -10,12 +10,17 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Operator:
-    """One operator: its .nl code, our name, its arity (-1 for n-ary) and how a person writes it."""
+    """One operator: its .nl code, our name, its arity (-1 for n-ary) and how a person writes it.
+
+    ``smooth`` is False for the few non-smooth operators that the reader and the evaluator accept so
+    that any file can be listed and evaluated; the writer never produces them.
+    """
 
     code: int
     name: str
     arity: int
     symbol: str
+    smooth: bool = True
 
 
 SUPPORTED: tuple[Operator, ...] = (
@@ -47,10 +52,14 @@ SUPPORTED: tuple[Operator, ...] = (
     Operator(75, "pow_const", 2, "^"),
     Operator(76, "square", 1, "^2"),
     Operator(77, "pow_base", 2, "^"),
+    Operator(11, "min", -1, "min", smooth=False),
+    Operator(12, "max", -1, "max", smooth=False),
+    Operator(13, "floor", 1, "floor", smooth=False),
+    Operator(14, "ceil", 1, "ceil", smooth=False),
 )
 
 UNSUPPORTED_NAMES: dict[int, str] = {
-    4: "rem", 6: "less", 11: "min", 12: "max", 13: "floor", 14: "ceil", 20: "or", 21: "and",
+    4: "rem", 6: "less", 20: "or", 21: "and",
     22: "lt", 23: "le", 24: "eq", 28: "ge", 29: "gt", 30: "ne", 34: "not", 35: "if-then-else",
     55: "intdiv", 56: "precision", 57: "round", 58: "trunc", 59: "count", 60: "numberof",
     61: "numberofs", 65: "if-then-else (symbolic)", 70: "and-list", 71: "or-list",

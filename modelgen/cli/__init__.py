@@ -1,0 +1,35 @@
+"""The ``modelgen`` command: a thin argparse front with one module per sub-command."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import ModelgenError
+
+SUBCOMMANDS = ("show",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(prog="modelgen", description="AMPL-style models, .nl files and AMPL solvers from Python.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in SUBCOMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one sub-command; user errors print ``modelgen: <message>`` and exit 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ModelgenError as error:
+        print(f"modelgen: {error}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,20 @@
+"""``modelgen show FILE.nl``: print any .nl file as readable algebra with header statistics."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..nl.listing import listing
+from ..nl.reader import read_nl
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("show", help="print an .nl file as algebra", description=__doc__)
+    parser.add_argument("file", help="the .nl file (text or binary); .row/.col beside it supply names")
+    parser.add_argument("--limit", type=int, default=None, help="show at most this many entries per section")
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    sys.stdout.write(listing(read_nl(args.file), args.limit))
+    return 0

@@ -1,0 +1,28 @@
+// options.hpp - AMPL-style solver options: key=value words from the ipopt_options
+// environment variable and the command line (the command line wins), the driver's own
+// keywords, and everything else handed to Ipopt with the type Ipopt registered for it.
+#pragma once
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "IpIpoptApplication.hpp"
+
+namespace nlsolve {
+
+struct DriverOptions {
+  int wantsol = 0;              // AMPL's wantsol bits: 1 write .sol, 2 print primals, 4 print duals, 8 no message
+  bool wantsol_set = false;
+  double max_wall_time = 0.0;   // seconds; 0 = no limit (enforced by the driver)
+  int objno = 1;                // 1-based objective; 0 = none
+  std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
+};
+
+// Splits "a=1 b 2 c=x" into words; returns false with err set on a malformed list.
+bool parse_option_words(const std::vector<std::string>& words, DriverOptions& opt, std::string& err);
+std::vector<std::string> split_words(const std::string& s);
+
+// Sets the Ipopt options on app; returns false with err naming the offending option.
+bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt, std::string& err);
+
+}  // namespace nlsolve

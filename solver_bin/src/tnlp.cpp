@@ -1,0 +1,152 @@
+// tnlp.cpp - see tnlp.hpp.  Each method only translates between Ipopt and the Evaluator.
+#include "tnlp.hpp"
+
+#include <cmath>
+
+namespace nlsolve {
+
+using namespace Ipopt;
+
+namespace {
+struct Timer {
+  double& acc;
+  long& cnt;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  Timer(double& a, long& c) : acc(a), cnt(c) {}
+  ~Timer() {
+    acc += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++cnt;
+  }
+};
+const double kBig = 1e20;   // Ipopt treats |bound| >= 1e19 as infinite
+double clip(double b) { return b > kBig ? kBig : (b < -kBig ? -kBig : b); }
+}  // namespace
+
+NlTNLP::NlTNLP(const Problem& p, Evaluator& ev, double sign, double max_wall_time, EvalStats& st,
+               SolveResult& res)
+    : p_(p), ev_(ev), sign_(sign), wall_(max_wall_time), st_(st), res_(res),
+      t0_(std::chrono::steady_clock::now()) {}
+
+void NlTNLP::point(const Number* x, bool new_x) {
+  if (new_x || !have_x_) {
+    ev_.set_x(x);
+    have_x_ = true;
+  }
+}
+
+bool NlTNLP::get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                          IndexStyleEnum& index_style) {
+  n = ev_.n();
+  m = ev_.m();
+  nnz_jac_g = static_cast<Index>(ev_.jac_row().size());
+  nnz_h_lag = static_cast<Index>(ev_.hess_row().size());
+  index_style = C_STYLE;
+  return true;
+}
+
+bool NlTNLP::get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) {
+  for (Index j = 0; j < n; ++j) {
+    x_l[j] = clip(p_.xl[j]);
+    x_u[j] = clip(p_.xu[j]);
+  }
+  for (Index i = 0; i < m; ++i) {
+    g_l[i] = clip(p_.gl[i]);
+    g_u[i] = clip(p_.gu[i]);
+  }
+  return true;
+}
+
+bool NlTNLP::get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L,
+                                Number* z_U, Index m, bool init_lambda, Number* lambda) {
+  if (init_x)
+    for (Index j = 0; j < n; ++j) x[j] = p_.x0[j];
+  if (init_z)
+    for (Index j = 0; j < n; ++j) z_L[j] = z_U[j] = 0.0;
+  if (init_lambda)   // .nl duals are in AMPL's sign convention (see README)
+    for (Index i = 0; i < m; ++i) lambda[i] = -sign_ * p_.y0[i];
+  return true;
+}
+
+bool NlTNLP::eval_f(Index, const Number* x, bool new_x, Number& obj_value) {
+  Timer t(st_.t_f, st_.n_f);
+  point(x, new_x);
+  obj_value = sign_ * ev_.obj_value();
+  return std::isfinite(obj_value);
+}
+
+bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
+  Timer t(st_.t_grad, st_.n_grad);
+  point(x, new_x);
+  ev_.obj_grad(grad_f);
+  if (sign_ < 0)
+    for (Index j = 0; j < n; ++j) grad_f[j] = -grad_f[j];
+  return true;
+}
+
+bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index, Number* g) {
+  Timer t(st_.t_g, st_.n_g);
+  point(x, new_x);
+  ev_.con_values(g);
+  return true;
+}
+
+bool NlTNLP::eval_jac_g(Index, const Number* x, bool new_x, Index, Index nele_jac, Index* iRow,
+                        Index* jCol, Number* values) {
+  if (!values) {
+    const auto& r = ev_.jac_row();
+    const auto& c = ev_.jac_col();
+    for (Index k = 0; k < nele_jac; ++k) {
+      iRow[k] = r[k];
+      jCol[k] = c[k];
+    }
+    return true;
+  }
+  Timer t(st_.t_jac, st_.n_jac);
+  point(x, new_x);
+  ev_.jac_values(values);
+  return true;
+}
+
+bool NlTNLP::eval_h(Index, const Number* x, bool new_x, Number obj_factor, Index,
+                    const Number* lambda, bool, Index nele_hess, Index* iRow, Index* jCol,
+                    Number* values) {
+  if (!values) {
+    const auto& r = ev_.hess_row();
+    const auto& c = ev_.hess_col();
+    for (Index k = 0; k < nele_hess; ++k) {
+      iRow[k] = r[k];
+      jCol[k] = c[k];
+    }
+    return true;
+  }
+  Timer t(st_.t_hess, st_.n_hess);
+  point(x, new_x);
+  ev_.hess_values(sign_ * obj_factor, lambda, values);
+  return true;
+}
+
+bool NlTNLP::intermediate_callback(AlgorithmMode, Index iter, Number, Number, Number, Number,
+                                   Number, Number, Number, Number, Index, const IpoptData*,
+                                   IpoptCalculatedQuantities*) {
+  st_.iterations = iter;
+  if (wall_ > 0) {
+    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    if (el > wall_) {
+      res_.wall_time_hit = true;
+      return false;
+    }
+  }
+  return true;
+}
+
+void NlTNLP::finalize_solution(SolverReturn status, Index n, const Number* x, const Number*,
+                               const Number*, Index m, const Number*, const Number* lambda,
+                               Number obj_value, const IpoptData*, IpoptCalculatedQuantities*) {
+  res_.finalized = true;
+  res_.status = status;
+  res_.x.assign(x, x + n);
+  res_.lambda.assign(lambda, lambda + m);
+  res_.obj = sign_ * obj_value;
+}
+
+}  // namespace nlsolve

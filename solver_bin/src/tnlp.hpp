@@ -1,0 +1,73 @@
+// tnlp.hpp - the Ipopt TNLP: thin methods that hand over to the Evaluator.
+#pragma once
+#include <chrono>
+#include <vector>
+
+#include "IpTNLP.hpp"
+#include "expr.hpp"
+#include "problem.hpp"
+
+namespace nlsolve {
+
+struct EvalStats {
+  double t_f = 0, t_g = 0, t_grad = 0, t_jac = 0, t_hess = 0;
+  long n_f = 0, n_g = 0, n_grad = 0, n_jac = 0, n_hess = 0;
+  int iterations = 0;
+  double total() const { return t_f + t_g + t_grad + t_jac + t_hess; }
+};
+
+struct SolveResult {
+  bool finalized = false;
+  Ipopt::SolverReturn status = Ipopt::UNASSIGNED;
+  bool wall_time_hit = false;
+  std::vector<double> x, lambda;   // Ipopt's multipliers (Ipopt sign)
+  double obj = 0;                  // in the file's sense
+};
+
+class NlTNLP : public Ipopt::TNLP {
+ public:
+  // sign: +1 minimise, -1 maximise (Ipopt always minimises sign * f).
+  NlTNLP(const Problem& p, Evaluator& ev, double sign, double max_wall_time, EvalStats& st,
+         SolveResult& res);
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
+                    Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override;
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override;
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z,
+                          Ipopt::Number* z_L, Ipopt::Number* z_U, Ipopt::Index m,
+                          bool init_lambda, Ipopt::Number* lambda) override;
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj_value) override;
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number* grad_f) override;
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Index m, Ipopt::Number* g) override;
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Index m,
+                  Ipopt::Index nele_jac, Ipopt::Index* iRow, Ipopt::Index* jCol,
+                  Ipopt::Number* values) override;
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
+              Ipopt::Index m, const Ipopt::Number* lambda, bool new_lambda, Ipopt::Index nele_hess,
+              Ipopt::Index* iRow, Ipopt::Index* jCol, Ipopt::Number* values) override;
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Ipopt::Index iter, Ipopt::Number obj_value,
+                             Ipopt::Number inf_pr, Ipopt::Number inf_du, Ipopt::Number mu,
+                             Ipopt::Number d_norm, Ipopt::Number regularization_size,
+                             Ipopt::Number alpha_du, Ipopt::Number alpha_pr, Ipopt::Index ls_trials,
+                             const Ipopt::IpoptData* ip_data,
+                             Ipopt::IpoptCalculatedQuantities* ip_cq) override;
+  void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number* z_L, const Ipopt::Number* z_U, Ipopt::Index m,
+                         const Ipopt::Number* g, const Ipopt::Number* lambda, Ipopt::Number obj_value,
+                         const Ipopt::IpoptData* ip_data,
+                         Ipopt::IpoptCalculatedQuantities* ip_cq) override;
+
+ private:
+  void point(const Ipopt::Number* x, bool new_x);
+  const Problem& p_;
+  Evaluator& ev_;
+  double sign_;
+  double wall_;
+  EvalStats& st_;
+  SolveResult& res_;
+  bool have_x_ = false;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+}  // namespace nlsolve

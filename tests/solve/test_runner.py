@@ -1,0 +1,270 @@
+"""Running AMPL solvers: fake solver executables written here stand for crashes, hangs and bad output."""
+
+import io
+import os
+import signal
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modelgen import solvers
+from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
+                             SolverNotFoundError, SolverTimeoutError)
+from modelgen.solvers import (Status, find_solver, option_args, parse_log, parse_options, read_run_sol,
+                              run_solver, status_from_code)
+
+
+def sol_text(n_cons: int = 1, n_vars: int = 2, code: int = 0, message: str = "fake: done") -> str:
+    duals = "".join(f"{0.5 * (i + 1)}\n" for i in range(n_cons))
+    primals = "".join(f"{i + 1.0}\n" for i in range(n_vars))
+    return f"{message}\n\nOptions\n3\n1\n1\n0\n{n_cons}\n{n_cons}\n{n_vars}\n{n_vars}\n{duals}{primals}objno 0 {code}\n"
+
+
+def fake_solver(tmp_path: Path, body: str, name: str = "fake") -> Path:
+    """A Python script that behaves like an AMPL solver: argv is ``stub -AMPL key=value ...``."""
+    path = tmp_path / name
+    path.write_text(f"#!{sys.executable}\nimport os, signal, sys, time\nstub = sys.argv[1]\n" + textwrap.dedent(body))
+    path.chmod(0o755)
+    return path
+
+
+@pytest.fixture
+def nl_file(tmp_path: Path) -> Path:
+    path = tmp_path / "prob.nl"
+    path.write_text("g3 1 1 0\n")
+    return path
+
+
+def test_good_run_streams_the_log_passes_options_and_parses_ipopt_figures(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"""
+        print("This is a fake Ipopt;", " ".join(sys.argv[2:]))
+        print("warning on stderr", file=sys.stderr)
+        print("Number of Iterations....: 7")
+        print("Total CPU secs in IPOPT (w/o function evaluations)   =      0.020")
+        print("Total CPU secs in NLP function evaluations           =      0.005")
+        open(stub + ".sol", "w").write({sol_text()!r})
+    """)
+    log = io.StringIO()
+    run = run_solver(nl_file, solver, {"tol": 1e-8, "print_level": 5, "warm": True}, log=log)
+    assert run.command[1:] == [str(tmp_path / "prob"), "-AMPL", "tol=1e-08", "print_level=5", "warm=yes"]
+    assert "This is a fake Ipopt; -AMPL tol=1e-08 print_level=5 warm=yes" in log.getvalue()
+    assert "warning on stderr" in run.log and run.log == log.getvalue()
+    assert run.iterations == 7 and run.solver_time_s == pytest.approx(0.025)
+    assert run.returncode == 0 and not run.timed_out
+    sol = read_run_sol(run, n_vars=2, n_cons=1)
+    np.testing.assert_array_equal(sol.primals, [1.0, 2.0])
+
+
+class _TimedLog(io.StringIO):
+    def __init__(self):
+        super().__init__()
+        self.stamps: list[tuple[float, str]] = []
+
+    def write(self, text):
+        self.stamps.append((time.perf_counter(), text))
+        return super().write(text)
+
+
+def test_log_lines_arrive_while_the_solver_runs(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"""
+        print("iteration 1")
+        time.sleep(1.0)
+        print("iteration 2")
+        open(stub + ".sol", "w").write({sol_text()!r})
+    """)
+    log = _TimedLog()
+    run_solver(nl_file, solver, log=log)
+    end = time.perf_counter()
+    first = next(stamp for stamp, text in log.stamps if "iteration 1" in text)
+    assert end - first > 0.7
+
+
+def test_no_sol_written_is_a_clear_error_with_the_log_tail(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, """
+        print("EXIT: Invalid number in NLP function or derivative detected.")
+    """)
+    with pytest.raises(SolverFailedError) as info:
+        run_solver(nl_file, solver)
+    message = str(info.value)
+    assert "exited with status 0 and wrote no prob.sol" in message
+    assert "Invalid number in NLP function" in message and str(tmp_path) in message
+
+
+def test_an_old_sol_is_not_taken_for_a_new_one(tmp_path, nl_file):
+    (tmp_path / "prob.sol").write_text(sol_text())
+    solver = fake_solver(tmp_path, "sys.exit(3)\n")
+    with pytest.raises(SolverFailedError, match="exited with status 3 and wrote no prob.sol"):
+        run_solver(nl_file, solver)
+
+
+def test_truncated_sol_names_the_file_and_line(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"open(stub + '.sol', 'w').write({sol_text()[:-20]!r})\n")
+    run = run_solver(nl_file, solver)
+    with pytest.raises(SolFormatError) as info:
+        read_run_sol(run, n_vars=2, n_cons=1)
+    assert str(info.value).startswith(f"{tmp_path / 'prob.sol'}: line ") and "truncated" in str(info.value)
+
+
+def test_hanging_solver_is_stopped_at_the_limit(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, """
+        print("thinking...", flush=True)
+        time.sleep(600)
+    """)
+    start = time.perf_counter()
+    with pytest.raises(SolverTimeoutError) as info:
+        run_solver(nl_file, solver, timeout=1.0)
+    elapsed = time.perf_counter() - start
+    assert 1.0 <= elapsed < 1.0 + solvers.STOP_GRACE_S
+    assert "time limit of 1 s" in str(info.value) and "thinking..." in str(info.value)
+
+
+def test_solver_ignoring_sigint_and_sigterm_is_killed(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, """
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        time.sleep(600)
+    """)
+    start = time.perf_counter()
+    with pytest.raises(SolverTimeoutError):
+        run_solver(nl_file, solver, timeout=0.5)
+    assert time.perf_counter() - start < 0.5 + 3 * solvers.STOP_GRACE_S
+
+
+def test_solver_that_writes_its_sol_when_interrupted_keeps_its_answer(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"""
+        def stop(*_):
+            open(stub + ".sol", "w").write({sol_text(code=403, message="fake: stopped by user")!r})
+            sys.exit(0)
+        signal.signal(signal.SIGINT, stop)
+        time.sleep(600)
+    """)
+    run = run_solver(nl_file, solver, timeout=0.5)
+    assert run.timed_out
+    assert status_from_code(read_run_sol(run, 2, 1).solve_result_num) is Status.LIMIT
+
+
+def test_crash_by_signal_is_named(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, """
+        print("about to crash", flush=True)
+        os.kill(os.getpid(), signal.SIGSEGV)
+    """)
+    with pytest.raises(SolverFailedError, match="killed by signal SIGSEGV") as info:
+        run_solver(nl_file, solver)
+    assert "about to crash" in str(info.value)
+
+
+def test_crash_after_a_partial_sol_says_the_solver_died(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"""
+        open(stub + ".sol", "w").write({sol_text()[:30]!r})
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    run = run_solver(nl_file, solver)
+    with pytest.raises(SolverFailedError, match=r"died \(exit status -9\) and left a damaged .sol"):
+        read_run_sol(run, 2, 1)
+
+
+def test_sol_with_wrong_counts_is_refused(tmp_path, nl_file):
+    solver = fake_solver(tmp_path, f"open(stub + '.sol', 'w').write({sol_text(n_cons=1, n_vars=3)!r})\n")
+    run = run_solver(nl_file, solver)
+    with pytest.raises(SolMismatchError, match="3 variables and 1 constraints, but the .nl has 2 variables"):
+        read_run_sol(run, n_vars=2, n_cons=1)
+
+
+def test_unknown_solver_name(monkeypatch):
+    monkeypatch.setenv("PATH", "")
+    with pytest.raises(SolverNotFoundError, match=r"'knitro' not found on PATH.*MODELGEN_SOLVER_KNITRO"):
+        find_solver("knitro")
+
+
+def test_missing_default_solver_says_how_to_build_it(monkeypatch, tmp_path):
+    monkeypatch.delenv("MODELGEN_SOLVER", raising=False)
+    monkeypatch.delenv("MODELGEN_SOLVER_IPOPT", raising=False)
+    monkeypatch.setenv("PATH", "")
+    monkeypatch.setattr(solvers, "BUNDLED_SOLVER", tmp_path / "solver_bin" / "bin" / "ipopt")
+    with pytest.raises(SolverNotFoundError) as info:
+        find_solver()
+    assert "bash setup.sh" in str(info.value) and "bash solver_bin/setup.sh" in str(info.value)
+
+
+def test_solver_by_path_name_and_environment(monkeypatch, tmp_path):
+    solver = fake_solver(tmp_path, "pass\n", name="mysolver")
+    assert find_solver(str(solver)) == solver.resolve()
+    monkeypatch.setenv("MODELGEN_SOLVER_MY_SOLVER", str(solver))
+    assert find_solver("my-solver") == solver.resolve()
+    monkeypatch.setenv("MODELGEN_SOLVER", str(solver))
+    assert find_solver() == solver.resolve()
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert find_solver("mysolver") == solver
+    solver.chmod(0o644)
+    with pytest.raises(SolverNotFoundError, match="is not an executable file"):
+        find_solver(str(solver))
+    with pytest.raises(SolverNotFoundError, match="does not exist"):
+        find_solver(str(tmp_path / "nothing"))
+
+
+def test_unwritable_run_folder(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.raises(RunDirError, match="cannot write into the run folder"):
+        solvers.check_writable(blocker)
+
+
+def test_solver_that_cannot_start(tmp_path, nl_file):
+    solver = tmp_path / "broken"
+    solver.write_text("#!/nonexistent/interpreter\n")
+    solver.chmod(0o755)
+    with pytest.raises(SolverFailedError, match="cannot start solver"):
+        run_solver(nl_file, solver)
+
+
+@pytest.mark.parametrize("code, word", [(0, "solved"), (99, "solved"), (100, "solved_doubtful"), (200, "infeasible"),
+                                        (301, "unbounded"), (400, "limit"), (402, "limit"), (502, "failure"),
+                                        (-1, "error"), (600, "error"), (None, "error")])
+def test_status_table(code, word):
+    assert status_from_code(code).word == word
+
+
+IPOPT_311_TAIL = """\
+  12  1.7014017e+01 0.00e+00 1.00e-09  -9.0 2.00e-06    -  1.00e+00 1.00e+00h  1
+
+Number of Iterations....: 12
+
+Total CPU secs in IPOPT (w/o function evaluations)   =      0.012
+Total CPU secs in NLP function evaluations           =      0.004
+
+EXIT: Optimal Solution Found.
+"""
+
+IPOPT_314_TAIL = """\
+Number of Iterations....: 8
+Total seconds in IPOPT                               = 0.031
+
+EXIT: Optimal Solution Found.
+"""
+
+IPOPT_STOPPED = """\
+iter    objective    inf_pr   inf_du lg(mu)  ||d||  lg(rg) alpha_du alpha_pr  ls
+   0  1.0000000e+00 1.00e+00 1.00e+00  -1.0 0.00e+00    -  0.00e+00 0.00e+00   0
+   1r 2.0000000e+00 5.00e-01 3.00e+00  -1.0 1.00e+00    -  1.00e+00 1.00e+00f  1
+"""
+
+
+def test_parse_log_figures():
+    assert parse_log(IPOPT_311_TAIL) == (12, pytest.approx(0.016))
+    assert parse_log(IPOPT_314_TAIL) == (8, pytest.approx(0.031))
+    assert parse_log(IPOPT_STOPPED) == (1, None)
+    assert parse_log("MINOS 5.51: optimal solution found.\n5 iterations, objective 1") == (5, None)
+    assert parse_log("no figures here") == (None, None)
+
+
+def test_options_both_ways():
+    assert option_args({"max_iter": 3, "tol": 0.1, "flag": False, "name": "ma27"}) == [
+        "max_iter=3", "tol=0.1", "flag=no", "name=ma27"]
+    assert option_args(["a=1"]) == ["a=1"]
+    assert parse_options(["max_iter=3", " tol = 1e-8 "]) == {"max_iter": "3", "tol": "1e-8"}
+    with pytest.raises(ModelgenError, match="must be written key=value"):
+        parse_options(["max_iter"])
