@@ -362,11 +362,16 @@ def read_run_sol(run: SolverRun, n_vars: int, n_cons: int) -> SolFile:
             raise SolverFailedError(f"solver {run.command[0]} {how} and left a damaged .sol: {exc}\n"
                                     f"Last lines of its log:\n{log_tail(run.log)}") from exc
         raise
+    check_sol_matches(sol, n_vars, n_cons, run.sol_path)
+    return sol
+
+
+def check_sol_matches(sol: SolFile, n_vars: int, n_cons: int, sol_path: str | os.PathLike) -> None:
+    """Refuse a ``.sol`` whose counts are not those of the problem it is said to answer."""
     if (sol.n_vars, sol.n_cons) != (n_vars, n_cons):
-        raise SolMismatchError(str(run.sol_path), "counts",
+        raise SolMismatchError(str(sol_path), "counts",
                                f"the .sol answers a problem of {sol.n_vars} variables and {sol.n_cons} constraints, "
                                f"but the .nl has {n_vars} variables and {n_cons} constraints: it belongs to another problem")
-    return sol
 
 
 @dataclass
@@ -449,16 +454,23 @@ def _to_model_order(values: np.ndarray, returned: int, perm: np.ndarray, size: i
     return out
 
 
-def _objective_at(nl_path: Path, sol: SolFile) -> float | None:
-    """The objective the solver used, evaluated by our own ``.nl`` evaluator at the returned point."""
-    from modelgen.nl.evaluate import evaluate_objective
-    from modelgen.nl.reader import read_nl
+def used_objective(sol: SolFile, n_objs: int) -> int | None:
+    """The 0-based objective the solver optimised: the ``.sol``'s ``objno`` (AMPL numbers it from 0), and the only one when there is one."""
+    if n_objs == 1:
+        return 0
+    if sol.objno is not None and 0 <= sol.objno < n_objs:
+        return sol.objno
+    return None
 
-    problem = read_nl(nl_path)
-    objno = sol.objno or 0
-    if not sol.n_primals or objno >= problem.n_objs:
+
+def objective_at(problem: Any, sol: SolFile) -> float | None:
+    """The objective the solver used, evaluated by our own ``.nl`` evaluator (on the read ``.nl``) at the returned point."""
+    from modelgen.nl.evaluate import evaluate_objective
+
+    index = used_objective(sol, problem.n_objs)
+    if index is None or not sol.n_primals:
         return None
-    return float(evaluate_objective(problem, sol.primals, i=objno))
+    return float(evaluate_objective(problem, sol.primals, i=index))
 
 
 def _result(run: SolverRun, sol: SolFile, solver: Path, objective: float | None, x_flat: np.ndarray,
@@ -479,13 +491,14 @@ def solve_nl(nl_path: str | os.PathLike, solver: str | os.PathLike | None = None
     start = time.perf_counter()
     problem = read_nl(nl_path)
     read_nl_s = time.perf_counter() - start
-    run = run_solver(nl_path, solver_path, options, timeout, log)
+    arguments, hard_limit = solver_arguments(solver_path, options, timeout)
+    run = run_solver(nl_path, solver_path, arguments, hard_limit, log)
     start = time.perf_counter()
     sol = read_run_sol(run, problem.n_vars, problem.n_cons)
-    objective = _objective_at(nl_path, sol)
+    objective = objective_at(problem, sol)
     x = sol.primals if sol.n_primals else np.full(sol.n_vars, np.nan)
     y = sol.duals if sol.n_duals else np.full(sol.n_cons, np.nan)
-    times = {"build": None, "write": 0.0, "solve": run.wall_s, "read": read_nl_s + time.perf_counter() - start}
+    times = {"build": None, "write": None, "solve": run.wall_s, "read": read_nl_s + time.perf_counter() - start}
     return _result(run, sol, solver_path, objective, x, y, times)
 
 
@@ -502,12 +515,13 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
     primals and duals become the initial point (for Ipopt ``warm_start_init_point=yes`` is added
     unless given); ``stream``: echo the solver's log to stdout live.
     """
+    from modelgen.nl.reader import read_nl
     from modelgen.nl.writer import write_nl
 
     solver_path = find_solver(solver)
     folder, made = _run_folder(run_dir)
     stub = folder / _safe_name(getattr(model, "name", "model"))
-    options = _with_warm_start_options(solver_path, options, warm_start)
+    arguments, hard_limit = solver_arguments(solver_path, options, timeout, warm_start)
     times: dict[str, float | None] = {"build": getattr(model, "build_time_s", None)}
     run = None
     try:
@@ -515,13 +529,13 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
         with _initial_point(model, warm_start) as dual_init:
             nlmap = _write(write_nl, model, stub, dual_init)
         times["write"] = time.perf_counter() - start
-        run = run_solver(nlmap.nl_path, solver_path, options, timeout, sys.stdout if stream else None)
+        run = run_solver(nlmap.nl_path, solver_path, arguments, hard_limit, sys.stdout if stream else None)
         times["solve"] = run.wall_s
         start = time.perf_counter()
         sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
         x_flat = _to_model_order(sol.primals, sol.n_primals, nlmap.var_perm, model.n_vars)
         duals_flat = _to_model_order(sol.duals, sol.n_duals, nlmap.con_perm, model.n_cons)
-        objective = _objective_at(Path(nlmap.nl_path), sol)
+        objective = objective_at(read_nl(nlmap.nl_path), sol)
         times["read"] = time.perf_counter() - start
     except ModelgenError:
         _save_log(stub, run)
@@ -571,14 +585,29 @@ def _save_log(stub: Path, run: SolverRun | None) -> None:
             stub.with_name(stub.name + ".log").write_text(run.log)
 
 
-def _with_warm_start_options(solver: Path, options: Mapping[str, Any] | Sequence[str] | None,
-                             warm_start: Result | None) -> list[str]:
-    """The options as ``key=value`` texts, plus what Ipopt needs to use a warm start."""
+def solver_arguments(solver: Path, options: Mapping[str, Any] | Sequence[str] | None, timeout: float | None,
+                     warm_start: Result | None = None) -> tuple[list[str], float | None]:
+    """The options as ``key=value`` texts, with what the solver needs for a warm start and a wall limit; and the hard limit.
+
+    Ipopt gets ``warm_start_init_point=yes`` with a warm start. The bundled driver also gets
+    ``max_wall_time=timeout``, so that it stops by itself and returns its last point (status
+    ``limit``); the process is stopped ``STOP_GRACE_S`` later if it still runs. Options the caller
+    gave are never overridden.
+    """
     texts = option_args(options)
-    if warm_start is None or not solver.name.lower().startswith("ipopt"):
-        return texts
     given = {text.partition("=")[0].strip() for text in texts}
-    return texts + [f"{k}={v}" for k, v in IPOPT_WARM_START_OPTIONS.items() if k not in given]
+    extra: dict[str, str] = {}
+    if warm_start is not None and solver.name.lower().startswith("ipopt"):
+        extra.update(IPOPT_WARM_START_OPTIONS)
+    hard_limit = timeout
+    if timeout is not None and _is_bundled(solver) and "max_wall_time" not in given:
+        extra["max_wall_time"] = repr(float(timeout))
+        hard_limit = timeout + STOP_GRACE_S
+    return texts + [f"{key}={value}" for key, value in extra.items() if key not in given], hard_limit
+
+
+def _is_bundled(solver: Path) -> bool:
+    return solver.resolve() == BUNDLED_SOLVER.resolve()
 
 
 @contextlib.contextmanager

@@ -19,24 +19,10 @@ from .layout import Entries, Layout, layout
 from .names import column_names, row_names
 from .nlmap import NLMap
 from .opcodes import BY_CODE
+from . import textblocks as tb
 from .tokens import Column, render_terms
 
-STR = np.dtypes.StringDType()
 CHUNK = 1 << 16
-
-
-def format_numbers(values: np.ndarray) -> np.ndarray:
-    """Shortest round-trip decimal text of each value; integral values without a trailing '.0'."""
-    values = np.asarray(values, dtype=float)
-    text = values.astype(STR)
-    integral = (values == np.round(values)) & (np.abs(values) < 2.0**53)
-    if integral.any():
-        text[integral] = values[integral].astype(np.int64).astype(STR)
-    return text
-
-
-def _format_number(value: float) -> str:
-    return str(format_numbers(np.asarray([value]))[0])
 
 
 def bound_codes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -50,10 +36,10 @@ def bound_codes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return code
 
 
-def header_counts(lay: Layout, model: Model, binary: bool, names: bool) -> dict[str, object]:
-    """The numbers of the ten header lines."""
+def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | None,
+                  cols: np.ndarray | None) -> dict[str, object]:
+    """The numbers of the ten header lines; name lengths only when names are written."""
     codes = bound_codes(lay.con_lo, lay.con_hi)
-    rows, cols = row_names(model, lay), column_names(model)
     return {
         "kind": "b" if binary else "g",
         "name": model.name,
@@ -70,74 +56,79 @@ def header_counts(lay: Layout, model: Model, binary: bool, names: bool) -> dict[
         "arith": 1 if binary else 0,
         "nnz_jac": int(len(lay.jacobian.cols)),
         "nnz_grad": int(len(lay.gradients.cols)),
-        "max_row": max((len(r) for r in rows), default=0) if names else 0,
-        "max_col": max((len(c) for c in cols), default=0) if names else 0,
+        "max_row": int(np.strings.str_len(rows).max(initial=0)) if rows is not None else 0,
+        "max_col": int(np.strings.str_len(cols).max(initial=0)) if cols is not None else 0,
     }
 
 
 class _Text:
-    """Text back end: one token a line, optional ``#`` comments."""
+    """Text back end: one token a line, optional ``#`` comments, formatted as byte blocks."""
 
-    def __init__(self, out: BinaryIO, var_tokens: np.ndarray, comments: bool):
-        self.out, self.var_tokens, self.comments = out, var_tokens, comments
+    def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None):
+        self.out = out
+        self.comments = var_labels is not None
+        parts = [tb.const_block("v", len(var_rank)), tb.int_block(var_rank)]
+        if var_labels is not None:
+            parts += [tb.const_block("\t#", len(var_rank)), tb.text_block(var_labels)]
+        self.var_table = tb.stack(parts + [tb.const_block("\n", len(var_rank))], len(var_rank))
 
-    def write_lines(self, lines: np.ndarray | list[str]) -> None:
-        if len(lines):
-            self.out.write(("\n".join(lines.tolist() if isinstance(lines, np.ndarray) else lines) + "\n").encode("ascii"))
+    def write_lines(self, lines: list[str]) -> None:
+        self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def _column(self, c: Column, rows: slice) -> str | np.ndarray:
+    def _column(self, c: Column, rows: slice, n: int) -> tb.Block:
         if c.kind == "o":
-            return f"o{c.value}\t#{BY_CODE[int(c.value)].name}" if self.comments else f"o{c.value}"
+            label = f"\t#{BY_CODE[int(c.value)].name}" if self.comments else ""
+            return tb.const_block(f"o{c.value}{label}\n", n)
         if c.kind == "c":
-            return str(c.value)
+            return tb.const_block(f"{c.value}\n", n)
         if c.kind == "v":
-            return self.var_tokens[c.value[rows]]
-        return np.strings.add("n", format_numbers(c.value[rows])) if c.varies else "n" + _format_number(c.value)
+            return tb.take(self.var_table, c.value[rows])
+        if not c.varies:
+            return tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n)
+        return tb.stack([tb.const_block("n", n), tb.number_block(c.value[rows]), tb.const_block("\n", n)], n)
 
-    def expressions(self, headers: Callable[[slice], np.ndarray], columns: list[Column], n: int) -> None:
+    def expressions(self, headers: Callable[[slice], tb.Block], columns: list[Column], n: int) -> None:
         for start in range(0, n, CHUNK):
             rows = slice(start, min(n, start + CHUNK))
-            acc = headers(rows)
-            for c in columns:
-                acc = np.strings.add(np.strings.add(acc, "\n"), self._column(c, rows))
-            self.write_lines(acc)
+            count = rows.stop - rows.start
+            self.out.write(tb.join([headers(rows)] + [self._column(c, rows, count) for c in columns], count))
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.write_lines([f"{key}{len(index)}"])
-        self.write_lines(np.strings.add(np.strings.add(index.astype(STR), " "), format_numbers(values)))
+        n = len(index)
+        if n:
+            self.out.write(tb.join([tb.int_block(index), tb.const_block(" ", n), tb.number_block(values),
+                                    tb.const_block("\n", n)], n))
 
     def bounds(self, key: str, lo: np.ndarray, hi: np.ndarray, names: np.ndarray | None) -> None:
         code = bound_codes(lo, hi)
-        lo_t, hi_t = format_numbers(np.where(np.isfinite(lo), lo, 0)), format_numbers(np.where(np.isfinite(hi), hi, 0))
-        line = np.full(len(lo), "3", dtype=STR)
-        line[code == 0] = np.strings.add(np.strings.add("0 ", lo_t[code == 0]), np.strings.add(" ", hi_t[code == 0]))
-        line[code == 1] = np.strings.add("1 ", hi_t[code == 1])
-        line[code == 2] = np.strings.add("2 ", lo_t[code == 2])
-        line[code == 4] = np.strings.add("4 ", lo_t[code == 4])
+        n = len(code)
+        lo_block = tb.number_block(np.where(np.isfinite(lo), lo, 0))
+        hi_block = tb.number_block(np.where(np.isfinite(hi), hi, 0))
+        blocks = [tb.int_block(code),
+                  tb.masked(tb.const_block(" ", n), np.isin(code, (0, 2, 4))), tb.masked(lo_block, np.isin(code, (0, 2, 4))),
+                  tb.masked(tb.const_block(" ", n), np.isin(code, (0, 1))), tb.masked(hi_block, np.isin(code, (0, 1)))]
         if self.comments and names is not None:
-            line = np.strings.add(np.strings.add(line, "\t#"), names)
+            blocks += [tb.const_block("\t#", n), tb.text_block(names)]
         self.write_lines([key])
-        self.write_lines(line)
+        self.out.write(tb.join(blocks + [tb.const_block("\n", n)], n))
 
     def column_counts(self, counts: np.ndarray) -> None:
         self.write_lines([f"k{len(counts)}"])
-        self.write_lines(counts.astype(STR))
+        self.out.write(tb.join([tb.int_block(counts), tb.const_block("\n", len(counts))], len(counts)))
 
     def entries(self, key: str, entries: Entries, first: int = 0) -> None:
         lengths = np.diff(entries.indptr)
         present = np.flatnonzero(lengths)
         if not len(present):
             return
-        headers = np.strings.add(np.strings.add(f"{key}", (present + first).astype(STR)),
-                                 np.strings.add(" ", lengths[present].astype(STR)))
-        body = np.strings.add(np.strings.add(entries.cols.astype(STR), " "), format_numbers(entries.vals))
-        out = np.empty(len(present) + len(body), dtype=STR)
-        head_pos = entries.indptr[present] + np.arange(len(present))
-        out[head_pos] = headers
-        mask = np.ones(len(out), dtype=bool)
-        mask[head_pos] = False
-        out[mask] = body
-        self.write_lines(out)
+        rows, nnz = len(present), len(entries.cols)
+        headers = [tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
+                   tb.int_block(lengths[present]), tb.const_block("\n", rows)]
+        body = [tb.int_block(entries.cols), tb.const_block(" ", nnz), tb.number_block(entries.vals),
+                tb.const_block("\n", nnz)]
+        head_pos = entries.indptr[present] + np.arange(rows)
+        self.out.write(tb.interleave(headers, head_pos, body, rows + nnz))
 
 
 class _Binary:
@@ -242,7 +233,7 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, binary: bool, 
             back.expressions(lambda rows, i=i, s=obj.sense: ("O", [np.full(1, i), np.full(1, s)]), columns, 1, header_ints=2)
         else:
             label = f"\t#{obj.name}" if comments else ""
-            back.expressions(lambda rows, i=i, s=obj.sense, lab=label: np.asarray([f"O{i} {s}{lab}"], dtype=STR), columns, 1)
+            back.expressions(lambda rows, i=i, s=obj.sense, lab=label: tb.const_block(f"O{i} {s}{lab}\n", 1), columns, 1)
     if dual_init is not None:
         duals = np.asarray(dual_init, dtype=float)[lay.con_perm]
         rows = np.flatnonzero(duals)
@@ -259,12 +250,13 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, binary: bool, 
     back.entries("G", lay.gradients)
 
 
-def _text_headers(key: str, first: int, labels: np.ndarray | None, comments: bool) -> Callable[[slice], np.ndarray]:
-    def headers(rows: slice) -> np.ndarray:
-        text = np.strings.add(key, np.arange(rows.start + first, rows.stop + first).astype(STR))
+def _text_headers(key: str, first: int, labels: np.ndarray | None, comments: bool) -> Callable[[slice], tb.Block]:
+    def headers(rows: slice) -> tb.Block:
+        n = rows.stop - rows.start
+        parts = [tb.const_block(key, n), tb.int_block(np.arange(rows.start + first, rows.stop + first))]
         if comments and labels is not None:
-            text = np.strings.add(np.strings.add(text, "\t#"), labels[rows.start + first: rows.stop + first])
-        return text
+            parts += [tb.const_block("\t#", n), tb.text_block(labels[rows.start + first: rows.stop + first])]
+        return tb.stack(parts + [tb.const_block("\n", n)], n)
     return headers
 
 
@@ -277,9 +269,11 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     lay = layout(model)
     if dual_init is not None and np.shape(dual_init) != (model.n_cons,):
         raise ValueError(f"dual_init must have one value per constraint ({model.n_cons}), got shape {np.shape(dual_init)}")
-    rows = np.asarray(row_names(model, lay), dtype=STR)
-    cols = np.asarray(column_names(model), dtype=STR)[lay.var_perm]
-    header = render_template("nl_header.j2", **header_counts(lay, model, binary, names))
+    labelled = names or (comments and not binary)
+    rows = row_names(model, lay) if labelled else None
+    cols = column_names(model)[lay.var_perm] if labelled else None
+    header = render_template("nl_header.j2", **header_counts(lay, model, binary, rows if names else None,
+                                                            cols if names else None))
     targets = {".nl": stub_path.with_suffix(".nl")}
     if names:
         targets[".row"] = stub_path.with_suffix(".row")
@@ -291,11 +285,9 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
             if binary:
                 back: _Text | _Binary = _Binary(out, lay.var_rank)
             else:
-                var_tokens = np.strings.add("v", lay.var_rank.astype(STR))
-                if comments:
-                    var_tokens = np.strings.add(np.strings.add(var_tokens, "\t#"), np.asarray(column_names(model), dtype=STR))
-                back = _Text(out, var_tokens, comments)
-            _write_body(back, model, lay, binary, comments, rows if comments else None, cols if comments else None, dual_init)
+                back = _Text(out, lay.var_rank, column_names(model) if comments else None)
+            _write_body(back, model, lay, binary, comments, rows if comments else None,
+                        cols if comments else None, dual_init)
         if names:
             for key, labels in ((".row", rows), (".col", cols)):
                 with open(temps[key], "w", encoding="ascii") as out:

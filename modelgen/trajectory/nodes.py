@@ -130,6 +130,18 @@ class Grid:
         mat[rows[:, :, None], self.elem_nodes[:, None, :]] = self.D[None, :, :]
         return mat
 
+    def collocation_local(self) -> tuple[np.ndarray, np.ndarray]:
+        """``collocation_D`` without its structural zeros: node columns and weights, ``n_colloc × nc`` each."""
+        return np.repeat(self.elem_nodes, self.nc, axis=0), np.tile(self.D, (self.n_el, 1))
+
+    def state_local(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sparse form of ``state_matrix(s)``: the ``nc`` node columns of each point and their weights."""
+        return local_basis(self.bounds, self.tau, self.elem_nodes, s)
+
+    def control_local(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sparse form of ``control_matrix(s)``."""
+        return local_basis(self.bounds, self.tau, np.arange(self.n_colloc).reshape(self.n_el, self.nc), s)
+
     def element_of(self, s: np.ndarray) -> np.ndarray:
         """The element holding each ``s`` (a boundary point goes to the later element, 1 to the last)."""
         return element_of(self.bounds, s)
@@ -150,15 +162,21 @@ def element_of(bounds: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, n_el - 1)
 
 
-def layout_matrix(bounds: np.ndarray, tau: np.ndarray, columns: np.ndarray, width: int,
-                  s: np.ndarray) -> np.ndarray:
-    """Interpolation rows at ``s``: element ``e``'s Lagrange basis scattered into ``columns[e]``."""
+def local_basis(bounds: np.ndarray, tau: np.ndarray, columns: np.ndarray,
+                s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each ``s``: the columns of its element (``columns[e]``) and the Lagrange basis there."""
     s = np.asarray(s, dtype=float)
     elem = element_of(bounds, s)
     lo, hi = bounds[elem], bounds[elem + 1]
-    local = 2.0 * (s - lo) / (hi - lo) - 1.0
-    mat = np.zeros((len(s), width))
-    np.put_along_axis(mat, columns[elem], interpolation_matrix(tau, local), axis=1)
+    return columns[elem], interpolation_matrix(tau, 2.0 * (s - lo) / (hi - lo) - 1.0)
+
+
+def layout_matrix(bounds: np.ndarray, tau: np.ndarray, columns: np.ndarray, width: int,
+                  s: np.ndarray) -> np.ndarray:
+    """Interpolation rows at ``s``: element ``e``'s Lagrange basis scattered into ``columns[e]``."""
+    cols, weights = local_basis(bounds, tau, columns, s)
+    mat = np.zeros((len(cols), width))
+    np.put_along_axis(mat, cols, weights, axis=1)
     return mat
 
 

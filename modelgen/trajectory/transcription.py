@@ -52,12 +52,21 @@ class VehicleNLP:
     def position(self, axes: tuple[str, ...], eval_idx: np.ndarray) -> list[Any]:
         """Scaled positions along ``axes`` at the evaluation points ``eval_idx`` (a 1-D index array)."""
         names = self.spec.model.state_names
-        rows = self.grid.E_state[eval_idx]
-        return [mg.dot(rows, self.X[names.index(a)]) for a in axes]
+        cols, weights = self.grid.state_local(self.grid.eval_s[eval_idx])
+        return [combine(cols, weights, self.X[names.index(a)]) for a in axes]
 
     def time(self, eval_idx: np.ndarray) -> Any:
         """Scaled time ``t_k = t0 + s_k T`` at evaluation points ``eval_idx``."""
         return self.t0 + self.grid.eval_s[eval_idx] * self.T
+
+
+def combine(cols: np.ndarray, weights: np.ndarray, vec: Any) -> Any:
+    """``Σ_c weights[:, c] · vec[cols[:, c]]``: a sparse matrix–vector product as one family.
+
+    Used instead of ``mg.dot`` with a dense interpolation matrix, whose structural zeros would
+    otherwise become Jacobian entries.
+    """
+    return mg.sum(weights * vec[cols], axis=-1)
 
 
 def state_bounds(spec: VehicleSpec, grid: Grid, x_scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,10 +118,10 @@ def add_dynamics(m: Any, veh: VehicleNLP) -> None:
     x_phys = [veh.X[i, slots] * veh.x_scale[i] for i in range(len(veh.x_scale))]
     u_phys = [veh.U[j] * veh.u_scale[j] for j in range(len(veh.u_scale))]
     f = spec.model.dynamics(x_phys, u_phys, spec.params)
-    D = grid.collocation_D()
+    cols, weights = grid.collocation_local()
     for i, name in enumerate(spec.model.state_names):
         factor = grid.half_widths * (veh.scaling.time / veh.x_scale[i])
-        m.subject_to(f"dyn_{spec.name}_{name}", mg.dot(D, veh.X[i]) == factor * veh.T * f[i])
+        m.subject_to(f"dyn_{spec.name}_{name}", combine(cols, weights, veh.X[i]) == factor * veh.T * f[i])
 
 
 def add_path_constraints(m: Any, veh: VehicleNLP) -> None:
@@ -122,8 +131,10 @@ def add_path_constraints(m: Any, veh: VehicleNLP) -> None:
     slots = grid.colloc_nodes
     at_nodes = ([veh.X[i, slots] * veh.x_scale[i] for i in range(nx)],
                 [veh.U[j] * veh.u_scale[j] for j in range(nu)])
-    at_eval = ([mg.dot(grid.E_state, veh.X[i]) * veh.x_scale[i] for i in range(nx)],
-               [mg.dot(grid.E_control, veh.U[j]) * veh.u_scale[j] for j in range(nu)])
+    xc, xw = grid.state_local(grid.eval_s)
+    uc, uw = grid.control_local(grid.eval_s)
+    at_eval = ([combine(xc, xw, veh.X[i]) * veh.x_scale[i] for i in range(nx)],
+               [combine(uc, uw, veh.U[j]) * veh.u_scale[j] for j in range(nu)])
     for where, (x, u) in (("nodes", at_nodes), ("eval", at_eval)):
         for name, g in spec.model.path(x, u, spec.params).items():
             m.subject_to(f"path_{spec.name}_{name}_{where}", g <= 0.0)

@@ -275,7 +275,7 @@ void Evaluator::build(const Problem& p) {
   obj_lin_.assign(n_, 0.0);
 
   std::vector<double> lin(n_, 0.0);
-  std::vector<int> lin_stamp(n_, -1), touched;
+  std::vector<int> lin_stamp(n_, -2), touched;  // stamp = function id (-1 objective)
   // Splits function fn (root node) into constant, linear and nonlinear terms.
   auto split = [&](int fn, int root) {
     Func& F = fn < 0 ? obj_ : cons_[fn];

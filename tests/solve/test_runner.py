@@ -268,3 +268,111 @@ def test_options_both_ways():
     assert parse_options(["max_iter=3", " tol = 1e-8 "]) == {"max_iter": "3", "tol": "1e-8"}
     with pytest.raises(ModelgenError, match="must be written key=value"):
         parse_options(["max_iter"])
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def shift_solver(tmp_path: Path) -> Path:
+    """Answers with the .nl's initial point + 1 and its initial duals + 1: shows what the .nl carried."""
+    return fake_solver(tmp_path, f"""
+        sys.path.insert(0, {str(REPO)!r})
+        import numpy as np
+        from modelgen.nl.reader import read_nl
+        from modelgen.sol import SolFile, write_sol
+        p = read_nl(stub + ".nl")
+        duals = np.zeros(p.n_cons)
+        for i, v in p.duals0.items():
+            duals[i] = v
+        print("Number of Iterations....: 4")
+        write_sol(stub + ".sol", SolFile("shift: done", [1, 1, 0], p.n_cons, p.n_cons, p.n_vars, p.n_vars,
+                                         duals + 1, p.x0 + 1, 0, 0))
+    """, name="shift")
+
+
+def small_model():
+    import modelgen as mg
+
+    m = mg.Model("small")
+    x = m.var("x", shape=(2, 2), init=[[1, 2], [3, 4]])
+    y = m.var("y", init=10.0)
+    m.minimize(mg.sum(x ** 2) + y)
+    m.subject_to("rows", mg.sum(x, axis=1) >= 1)
+    m.subject_to("link", y - x[0, 0] == 0)
+    return m
+
+
+def test_solve_maps_values_back_and_warm_starts_from_a_result(tmp_path):
+    model, solver = small_model(), shift_solver(tmp_path)
+    first = solvers.solve(model, solver=solver, stream=False)
+    np.testing.assert_array_equal(first.value("x"), [[2, 3], [4, 5]])
+    assert first.value(model.variables["y"]) == 11
+    np.testing.assert_array_equal(first.dual("rows"), [1, 1])
+    assert first.objective == pytest.approx(4 + 9 + 16 + 25 + 11)
+    assert first.iterations == 4 and first.run_dir is None
+    second = solvers.solve(model, solver=solver, warm_start=first, stream=False)
+    np.testing.assert_array_equal(second.value("x"), [[3, 4], [5, 6]])
+    np.testing.assert_array_equal(second.dual("rows"), [2, 2])
+    assert second.dual("link") == 2
+    np.testing.assert_array_equal(model.variables["x"].init, [[1, 2], [3, 4]])
+    with pytest.raises(ModelgenError, match="no variable named 'z'"):
+        second.value("z")
+
+
+def test_warm_start_options_are_added_for_ipopt_only_and_never_override(tmp_path):
+    ipopt = tmp_path / "ipopt"
+    previous = object()
+    assert solvers.solver_arguments(ipopt, {"tol": 1e-9}, None, previous) == (
+        ["tol=1e-09", "warm_start_init_point=yes"], None)
+    assert solvers.solver_arguments(ipopt, ["warm_start_init_point=no"], None, previous)[0] == [
+        "warm_start_init_point=no"]
+    assert solvers.solver_arguments(tmp_path / "knitro", None, None, previous) == ([], None)
+
+
+def test_wall_limit_goes_to_the_bundled_driver_and_the_hard_limit_follows(monkeypatch, tmp_path):
+    monkeypatch.setattr(solvers, "BUNDLED_SOLVER", tmp_path / "ipopt")
+    assert solvers.solver_arguments(tmp_path / "ipopt", None, 10.0) == (
+        ["max_wall_time=10.0"], 10.0 + solvers.STOP_GRACE_S)
+    assert solvers.solver_arguments(tmp_path / "ipopt", {"max_wall_time": 3}, 10.0) == (["max_wall_time=3"], 10.0)
+    assert solvers.solver_arguments(tmp_path / "other", None, 10.0) == ([], 10.0)
+
+
+def test_failed_solve_keeps_the_run_folder_and_the_log(tmp_path):
+    solver = fake_solver(tmp_path, 'print("EXIT: Restoration Failed!")\n')
+    with pytest.raises(SolverFailedError) as info:
+        solvers.solve(small_model(), solver=solver, stream=False)
+    folder = Path(str(info.value).split("The .nl is kept in ")[1].split(".\n")[0])
+    assert sorted(p.name for p in folder.iterdir()) == ["small.col", "small.log", "small.nl", "small.row"]
+    assert "Restoration Failed" in (folder / "small.log").read_text()
+
+
+def test_solve_refuses_a_sol_of_another_problem(tmp_path):
+    solver = fake_solver(tmp_path, f"open(stub + '.sol', 'w').write({sol_text(n_cons=3, n_vars=4)!r})\n")
+    with pytest.raises(SolMismatchError, match="4 variables and 3 constraints, but the .nl has 5 variables"):
+        solvers.solve(small_model(), solver=solver, stream=False)
+
+
+def test_run_folder_that_cannot_be_made(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.raises(RunDirError, match="cannot create the run folder"):
+        solvers.solve(small_model(), solver=shift_solver(tmp_path), run_dir=blocker / "run", stream=False)
+
+
+def test_full_disk_while_writing_the_nl(tmp_path, monkeypatch):
+    import errno
+
+    import modelgen.nl.writer
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(modelgen.nl.writer, "write_nl", full)
+    with pytest.raises(RunDirError, match="the disk is full"):
+        solvers.solve(small_model(), solver=shift_solver(tmp_path), run_dir=tmp_path / "run", stream=False)
+
+
+def test_solver_not_found_from_solve(monkeypatch):
+    monkeypatch.setenv("PATH", "")
+    with pytest.raises(SolverNotFoundError, match="not found on PATH"):
+        solvers.solve(small_model(), solver="no-such-solver", stream=False)

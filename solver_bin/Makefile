@@ -1,0 +1,43 @@
+# Build of the AMPL-interfaced Ipopt driver.  `bash setup.sh` runs this; by hand:
+#   make -j2                      -> bin/ipopt and bin/nlcheck
+#   make sanitize                 -> build-san/nlcheck with AddressSanitizer + UBSan (clang++)
+#   make fuzz                     -> build-fuzz/fuzz_reader (libFuzzer, clang++)
+CXX      ?= g++
+OPT      ?= -O2
+CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
+IPOPT_INC ?= /usr/include/coin
+LDLIBS   ?= -lipopt
+
+CORE = src/nl_reader.cpp src/expr.cpp
+DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/main.cpp
+HDRS = $(wildcard src/*.hpp)
+
+all: bin/ipopt bin/nlcheck
+
+build/%.o: src/%.cpp $(HDRS)
+	@mkdir -p build
+	$(CXX) $(CXXFLAGS) -I$(IPOPT_INC) -DHAVE_CSTDDEF -c $< -o $@
+
+bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
+	@mkdir -p bin
+	$(CXX) $(CXXFLAGS) -o $@ $^ $(LDLIBS)
+
+bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
+	@mkdir -p bin
+	$(CXX) $(CXXFLAGS) -o $@ $^
+
+SANFLAGS = -O1 -g -std=c++17 -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+sanitize: build-san/nlcheck
+build-san/nlcheck: $(CORE) src/nlcheck.cpp $(HDRS)
+	@mkdir -p build-san
+	clang++ $(SANFLAGS) -o $@ $(CORE) src/nlcheck.cpp
+
+fuzz: build-fuzz/fuzz_reader
+build-fuzz/fuzz_reader: $(CORE) fuzz/fuzz_reader.cpp $(HDRS)
+	@mkdir -p build-fuzz
+	clang++ -O1 -g -std=c++17 -fsanitize=fuzzer,address,undefined -Isrc -o $@ $(CORE) fuzz/fuzz_reader.cpp
+
+clean:
+	rm -rf build build-san build-fuzz bin
+
+.PHONY: all sanitize fuzz clean

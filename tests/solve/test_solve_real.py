@@ -1,0 +1,210 @@
+"""Solving with the real AMPL Ipopt driver (solver_bin/bin/ipopt): known optima, statuses, warm starts, the CLI."""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import modelgen as mg
+from modelgen.cli import run as run_cli
+from modelgen.cli import sol as sol_cli
+from modelgen.nl.writer import write_nl
+from modelgen.sol import read_sol
+from modelgen.solvers import Status, read_run_sol, run_solver, solve
+
+REPO = Path(__file__).resolve().parents[2]
+CORPUS = REPO / ".." / "shared" / "nl-corpus"
+DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
+
+
+@pytest.fixture(scope="session")
+def driver() -> Path:
+    """Build the driver (idempotent) and hand back its path; a build failure fails every test here."""
+    subprocess.run(["bash", str(REPO / "solver_bin" / "setup.sh")], cwd=REPO, check=True, timeout=1800,
+                   stdout=subprocess.DEVNULL)
+    assert DRIVER.is_file() and os.access(DRIVER, os.X_OK), f"{DRIVER} was not built"
+    return DRIVER
+
+
+@pytest.fixture
+def corpus() -> Path:
+    if not CORPUS.is_dir():
+        pytest.skip("corpus not found")
+    return CORPUS
+
+
+def hs071() -> mg.Model:
+    m = mg.Model("hs071")
+    x = m.var("x", shape=4, lb=1.0, ub=5.0, init=[1, 5, 5, 1])
+    m.minimize(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
+    m.subject_to("prod", x[0] * x[1] * x[2] * x[3] >= 25)
+    m.subject_to("norm", mg.sum(x ** 2) == 40)
+    return m
+
+
+def test_hs071_known_optimum_values_and_duals(driver):
+    model = hs071()
+    result = solve(model, solver=driver, stream=False)
+    assert result.status is Status.SOLVED and result.solve_result_num == 0
+    assert result.objective == pytest.approx(17.0140173, rel=1e-7)
+    np.testing.assert_allclose(result.value("x"), [1.0, 4.7429996, 3.8211500, 1.3794083], atol=1e-6)
+    assert result.value(model.variables["x"]).shape == (4,)
+    assert result.dual("prod").shape == () and result.dual("prod") == pytest.approx(0.55229366, rel=1e-6)
+    assert result.dual("norm") == pytest.approx(-0.16146856, rel=1e-6)
+    assert result.iterations and result.iterations > 0 and result.solver_time_s is not None
+    assert "Optimal Solution Found" in result.message and "EXIT: Optimal Solution Found." in result.log
+    assert set(result.times) == {"build", "write", "solve", "read"}
+    assert all(result.times[k] > 0 for k in ("write", "solve", "read"))
+    assert result.run_dir is None
+
+
+@pytest.mark.parametrize("sense, expected", [("minimize", 2.0), ("maximize", -2.0)])
+def test_dual_sign_convention_on_a_problem_known_by_hand(driver, sense, expected):
+    """min x0² + x1² s.t. x0 + x1 >= b has optimum b²/2: d(optimum)/db = b = 2; maximising the negative flips it."""
+    m = mg.Model("byhand")
+    x = m.var("x", shape=2, init=0.0)
+    objective = mg.sum(x ** 2)
+    m.minimize(objective) if sense == "minimize" else m.maximize(-objective)
+    m.subject_to("c", x[0] + x[1] >= 2)
+    result = solve(m, solver=driver, stream=False)
+    assert result.status.ok
+    np.testing.assert_allclose(result.value("x"), [1.0, 1.0], atol=1e-6)
+    assert result.dual("c") == pytest.approx(expected, rel=1e-6)
+
+
+def test_matrix_variables_and_families_map_back_in_shape(driver):
+    """min ‖X − T‖² s.t. each row of X sums to b: X = T + (b − rowsum T)/3, dual of row i = 2(b_i − rowsum_i T)/3."""
+    target = np.arange(6.0).reshape(2, 3)
+    b = np.array([1.0, 20.0])
+    m = mg.Model("rows")
+    X = m.var("X", shape=(2, 3), init=0.0)
+    m.minimize(mg.sum((X - target) ** 2))
+    m.subject_to("rowsum", mg.sum(X, axis=1) == b)
+    result = solve(m, solver=driver, stream=False)
+    gap = b - target.sum(axis=1)
+    np.testing.assert_allclose(result.value(X), target + gap[:, None] / 3, atol=1e-7)
+    np.testing.assert_allclose(result.dual("rowsum"), 2 * gap / 3, rtol=1e-6)
+
+
+def test_infeasible_model_gives_the_infeasible_status(driver):
+    m = mg.Model("infeasible")
+    z = m.var("z", shape=2, init=0.5)
+    m.minimize(z[0] + z[1])
+    m.subject_to("disk", z[0] ** 2 + z[1] ** 2 <= 1)
+    m.subject_to("far", z[0] + z[1] >= 3)
+    result = solve(m, solver=driver, stream=False)
+    assert result.status is Status.INFEASIBLE and 200 <= result.solve_result_num < 300
+    assert "infeasible" in result.message
+
+
+def test_unbounded_model_gives_the_unbounded_status(driver):
+    m = mg.Model("unbounded")
+    u = m.var("u", shape=2, init=0.0)
+    m.minimize(-u[0] - u[1])
+    m.subject_to("line", u[0] - u[1] == 0)
+    result = solve(m, solver=driver, stream=False)
+    assert result.status is Status.UNBOUNDED and 300 <= result.solve_result_num < 400
+
+
+def test_iteration_limit_gives_the_limit_status(driver):
+    result = solve(hs071(), solver=driver, options={"max_iter": 3}, stream=False)
+    assert result.status is Status.LIMIT and result.solve_result_num == 400
+    assert result.iterations == 3
+
+
+def test_wall_limit_is_passed_to_the_driver_which_returns_its_point(driver):
+    result = solve(hs071(), solver=driver, timeout=1e-4, stream=False)
+    assert result.status is Status.LIMIT and result.solve_result_num == 402
+    assert not result.timed_out and np.isfinite(result.x_flat).all()
+
+
+def test_warm_start_cuts_the_iterations_of_a_re_solve(driver):
+    m = mg.Model("warm")
+    w = m.var("w", shape=2, init=[-1.2, 1.0])
+    m.minimize((1 - w[0]) ** 2 + 100 * (w[1] - w[0] ** 2) ** 2)
+    m.subject_to("circle", w[0] ** 2 + w[1] ** 2 == 1.5)
+    cold = solve(m, solver=driver, stream=False)
+    warm = solve(m, solver=driver, warm_start=cold, stream=False)
+    assert cold.status.ok and warm.status.ok
+    assert warm.iterations < cold.iterations
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-9)
+    np.testing.assert_array_equal(w.init, [-1.2, 1.0])
+
+
+def test_kept_run_folder_holds_every_file_and_lists_with_names(driver, tmp_path, capsys):
+    result = solve(hs071(), solver=driver, run_dir=tmp_path / "run", stream=True)
+    assert "EXIT: Optimal Solution Found." in capsys.readouterr().out
+    files = sorted(p.name for p in result.run_dir.iterdir())
+    assert files == ["hs071.col", "hs071.log", "hs071.nl", "hs071.row", "hs071.sol"]
+    code, out, _ = cli(["sol", str(result.run_dir / "hs071.sol"), "--nl", str(result.run_dir / "hs071.nl")], capsys)
+    assert code == 0
+    assert "solved (solve_result_num 0)" in out and "objective    17.014017" in out
+    assert "  x[1]  4.742999642" in out and "  prod  0.5522936589" in out
+
+
+def test_binary_nl_gives_a_binary_sol_with_the_same_answer(driver, tmp_path):
+    text_map = write_nl(hs071(), tmp_path / "text", binary=False)
+    binary_map = write_nl(hs071(), tmp_path / "bin", binary=True)
+    answers = []
+    for nlmap in (text_map, binary_map):
+        run = run_solver(nlmap.nl_path, driver)
+        answers.append(read_run_sol(run, nlmap.n_vars, nlmap.n_cons))
+    assert not answers[0].binary and answers[1].binary
+    np.testing.assert_allclose(answers[1].primals, answers[0].primals, rtol=1e-12)
+    np.testing.assert_allclose(answers[1].duals, answers[0].duals, rtol=1e-9)
+    assert answers[1].solve_result_num == 0
+
+
+def cli(argv: list[str], capsys) -> tuple[int, str, str]:
+    parser = argparse.ArgumentParser(prog="modelgen")
+    subparsers = parser.add_subparsers(required=True)
+    run_cli.register(subparsers)
+    sol_cli.register(subparsers)
+    args = parser.parse_args(argv)
+    code = args.func(args)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def known(corpus: Path, name: str) -> dict:
+    manifest = json.loads((corpus / "MANIFEST.json").read_text())
+    return next(f for f in manifest["files"] if f["name"] == name)
+
+
+@pytest.mark.parametrize("folder, name", [(".", "hs071.nl"), (".", "hs104.nl"), (".", "hs118.nl"), (".", "polak1.nl"),
+                                          (".", "biggsc4.nl"), ("binary", "expfitc.nl")])
+def test_run_json_on_corpus_files_reaches_the_known_optimum(driver, corpus, tmp_path, capsys, folder, name):
+    nl = tmp_path / name
+    shutil.copy(corpus / folder / name, nl)
+    code, out, err = cli(["run", str(nl), "--solver", str(driver), "--json"], capsys)
+    assert code == 0, err
+    summary = json.loads(out)
+    assert {"status", "solve_result_num", "message", "objective", "iterations", "solve_time_s"} <= summary.keys()
+    assert summary["status"] == "solved" and summary["solve_result_num"] == 0
+    optimum = known(corpus, name)["known_optimum"]
+    assert summary["objective"] == pytest.approx(optimum["value"], abs=optimum["agreement_tolerance"])
+    assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
+    assert "EXIT: Optimal Solution Found." in err
+    assert read_sol(tmp_path / (nl.stem + ".sol")).binary == (folder == "binary")
+
+
+def test_run_summary_and_options_and_limit(driver, tmp_path, capsys, corpus):
+    nl = tmp_path / "hs071.nl"
+    shutil.copy(corpus / "hs071.nl", nl)
+    code, out, _ = cli(["run", str(nl), "--solver", str(driver), "--option", "max_iter=2", "-q"], capsys)
+    assert code == 0
+    assert out.splitlines()[0] == "status       limit (solve_result_num 400)"
+    assert "iterations   2" in out
+
+
+def test_run_json_reports_errors_as_status_error(tmp_path, capsys):
+    nl = tmp_path / "p.nl"
+    nl.write_text("g3 1 1 0\n")
+    code, out, _ = cli(["run", str(nl), "--solver", str(tmp_path / "no-such-solver"), "--json"], capsys)
+    summary = json.loads(out)
+    assert code == 2 and summary["status"] == "error" and "does not exist" in summary["message"]
