@@ -8,10 +8,11 @@ Two layouts exist and :func:`read_sol` tells them apart by the first bytes:
 * binary, which AMPL-library solvers write for a binary ``.nl``: the same items in Fortran-style
   records (a 32-bit byte count, the bytes, the count again), in the writer's native byte order.
 
-Quirks of the AMPL Solver Library's writer that are honoured here: when the second AMPL option is 3, the option
-count is written 2 too high and one real, ``vbtol``, follows the four counts; an empty line inside
-the message is written as a single space, so the first truly empty line ends the message; in the
-binary layout the ``Options`` record's byte count leaves out the eight bytes of ``vbtol``.
+Quirks of the AMPL Solver Library's writer that are honoured here: when the second AMPL option is
+3, the option count is written 2 too high and one real, ``vbtol``, follows the four counts; an
+empty line inside the message is written as a single space, so the first truly empty line ends the
+message; in the binary layout the ``Options`` record's byte count leaves out the eight bytes of
+``vbtol``; ``objno`` numbers the objectives from 0.
 
 Values are in ``.nl`` order (the solver's numbering), not in a model's order; mapping them back is
 the caller's job (see :mod:`modelgen.solvers`).

@@ -30,8 +30,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
-                             SolverNotFoundError, SolverOptionError, SolverTimeoutError)
+from modelgen.errors import (ModelgenError, NLFormatError, RunDirError, SolFormatError, SolMismatchError,
+                             SolverFailedError, SolverNotFoundError, SolverOptionError, SolverTimeoutError)
 from modelgen.sol import SolFile, read_sol
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -206,7 +206,8 @@ class SolverRun:
 
 def sol_path_for(nl_path: Path) -> Path:
     """Where an AMPL solver writes the ``.sol`` of ``nl_path``: the stub (``.nl`` removed) plus ``.sol``."""
-    return _stub(nl_path).with_name(_stub(nl_path).name + ".sol")
+    stub = _stub(nl_path)
+    return stub.with_name(stub.name + ".sol")
 
 
 def _stub(nl_path: Path) -> Path:
@@ -227,7 +228,7 @@ def run_solver(nl_path: str | os.PathLike, solver: str | os.PathLike | None = No
     nl_path = Path(nl_path).resolve()
     solver_path = find_solver(solver)
     if not nl_path.is_file():
-        raise ModelgenError(f"{nl_path}: no such .nl file")
+        raise NLFormatError(str(nl_path), "open", "no such file")
     folder = nl_path.parent
     check_writable(folder)
     sol_path = sol_path_for(nl_path)
@@ -250,8 +251,8 @@ def check_writable(folder: Path) -> None:
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as exc:
-        raise RunDirError(f"cannot write into the run folder {folder}: {exc.strerror or exc}; "
-                          "choose a writable folder (run_dir=... in Python)") from exc
+        raise RunDirError(f"cannot write into the run folder {folder}: {exc.strerror or exc}; the solver writes "
+                          "its .sol there, so use a writable folder (run_dir=... in Python)") from exc
 
 
 def _fingerprint(path: Path) -> tuple[int, int, int] | None:
@@ -339,7 +340,14 @@ def log_tail(log: str, n: int = LOG_TAIL_LINES) -> str:
 
 
 def _no_sol_error(run: SolverRun, solver: Path, timeout: float | None) -> SolverFailedError:
-    where = f"The .nl is kept in {run.sol_path.parent}."
+    """The error for a run without a new ``.sol``; it carries the run (``error.run``) so that callers can keep the log."""
+    error = _no_sol_message(run, solver, timeout)
+    error.run = run
+    return error
+
+
+def _no_sol_message(run: SolverRun, solver: Path, timeout: float | None) -> SolverFailedError:
+    where = f"The run's files are in {run.sol_path.parent}."
     tail = f"Last lines of its log:\n{log_tail(run.log)}"
     if run.timed_out:
         return SolverTimeoutError(f"solver {solver} ran past the time limit of {timeout:g} s, was stopped "
@@ -382,8 +390,10 @@ class Result:
     rate of change of the optimal objective, in the objective's own sense, when the constraint's
     active bound increases. For ``minimize x0**2 + x1**2`` subject to ``x0 + x1 >= 2`` the dual is
     ``+2``; for a maximisation the signs flip with the objective. Values the solver did not return
-    are NaN. ``times`` holds wall seconds of ``build`` (when the model reports it), ``write``,
-    ``solve`` and ``read``. A Result can be given as ``warm_start=`` to the next :func:`solve`.
+    are NaN. ``x_flat`` and ``duals_flat`` are in the model's flat order (in ``.nl`` order for
+    :func:`solve_nl`, which has no model). ``times`` holds wall seconds of ``build`` (None unless
+    :func:`solve` built the model), ``write``, ``solve`` and ``read``. A Result can be given as
+    ``warm_start=`` to the next :func:`solve`.
     """
 
     status: Status
@@ -508,46 +518,61 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
           stream: bool = True) -> Result:
     """Write ``model`` as ``.nl``, run an AMPL solver on it, and map the ``.sol`` back to the model.
 
-    ``solver``: a name or path (see :func:`find_solver`); ``options``: ``{key: value}`` or
-    ``["key=value"]``; ``timeout``: wall seconds; ``run_dir``: the folder for the ``.nl``,
-    ``.row``/``.col``, ``.sol`` and log (kept; a temporary folder otherwise, kept only with
-    ``keep=True`` or when the solve fails); ``warm_start``: a previous :class:`Result` whose
-    primals and duals become the initial point (for Ipopt ``warm_start_init_point=yes`` is added
-    unless given); ``stream``: echo the solver's log to stdout live.
+    ``model``: a Model, or a function without arguments that builds one (then ``times["build"]``
+    is measured); ``solver``: a name or path (see :func:`find_solver`); ``options``:
+    ``{key: value}`` or ``["key=value"]``; ``timeout``: wall seconds (see :func:`solver_arguments`);
+    ``run_dir``: the folder for the ``.nl``, ``.row``/``.col``, ``.sol`` and log (kept; a temporary
+    folder otherwise, kept only with ``keep=True`` or when the solve fails); ``warm_start``: a
+    previous :class:`Result` whose primals and duals become the initial point; ``stream``: echo
+    the solver's log to stdout live.
     """
     from modelgen.nl.reader import read_nl
     from modelgen.nl.writer import write_nl
 
+    model, build_s = _built(model)
     solver_path = find_solver(solver)
     folder, made = _run_folder(run_dir)
-    stub = folder / _safe_name(getattr(model, "name", "model"))
+    stub = folder / _safe_name(model.name)
     arguments, hard_limit = solver_arguments(solver_path, options, timeout, warm_start)
-    times: dict[str, float | None] = {"build": getattr(model, "build_time_s", None)}
-    run = None
-    try:
-        start = time.perf_counter()
-        with _initial_point(model, warm_start) as dual_init:
-            nlmap = _write(write_nl, model, stub, dual_init)
-        times["write"] = time.perf_counter() - start
-        run = run_solver(nlmap.nl_path, solver_path, arguments, hard_limit, sys.stdout if stream else None)
-        times["solve"] = run.wall_s
-        start = time.perf_counter()
-        sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
-        x_flat = _to_model_order(sol.primals, sol.n_primals, nlmap.var_perm, model.n_vars)
-        duals_flat = _to_model_order(sol.duals, sol.n_duals, nlmap.con_perm, model.n_cons)
-        objective = objective_at(read_nl(nlmap.nl_path), sol)
-        times["read"] = time.perf_counter() - start
-    except ModelgenError:
-        _save_log(stub, run)
-        raise
+    start = time.perf_counter()
+    with _initial_point(model, warm_start) as dual_init:
+        nlmap = _write(write_nl, model, stub, dual_init)
+    write_s = time.perf_counter() - start
+    run = _run_keeping_log(nlmap.nl_path, solver_path, arguments, hard_limit, sys.stdout if stream else None, stub)
+    start = time.perf_counter()
+    sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
+    x_flat = _to_model_order(sol.primals, sol.n_primals, nlmap.var_perm, model.n_vars)
+    duals_flat = _to_model_order(sol.duals, sol.n_duals, nlmap.con_perm, model.n_cons)
+    objective = objective_at(read_nl(nlmap.nl_path), sol)
+    times = {"build": build_s, "write": write_s, "solve": run.wall_s, "read": time.perf_counter() - start}
     result = _result(run, sol, solver_path, objective, x_flat, duals_flat, times,
                      variables=nlmap.variables, constraints=nlmap.constraints)
     if keep or not made:
-        _save_log(stub, run)
         result.run_dir = folder
     else:
         shutil.rmtree(folder, ignore_errors=True)
     return result
+
+
+def _built(model: Any) -> tuple[Any, float | None]:
+    """The model, built first (and timed) when a builder function is given."""
+    if hasattr(model, "variables") or not callable(model):
+        return model, None
+    start = time.perf_counter()
+    built = model()
+    return built, time.perf_counter() - start
+
+
+def _run_keeping_log(nl_path: Path, solver: Path, arguments: list[str], hard_limit: float | None,
+                     log: TextIO | None, stub: Path) -> SolverRun:
+    """:func:`run_solver`, with the solver's log saved as ``stub.log`` whether or not the run succeeds."""
+    try:
+        run = run_solver(nl_path, solver, arguments, hard_limit, log)
+    except SolverFailedError as exc:
+        _save_log(stub, getattr(exc, "run", None))
+        raise
+    _save_log(stub, run)
+    return run
 
 
 def _safe_name(name: str) -> str:

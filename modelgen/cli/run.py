@@ -42,13 +42,11 @@ def run_command(args: argparse.Namespace) -> int:
     """Run the solver on the file and print the summary (or JSON); returns the exit status."""
     log = None if args.quiet else (sys.stderr if args.json else sys.stdout)
     try:
-        if not args.nl.is_file():
-            raise NLFormatError(str(args.nl), "open", "no such file")
         options = parse_options(args.option)
         result = solve_nl(args.nl, args.solver, options, args.timeout, log)
     except ModelgenError as exc:
         return _report_error(exc, args.json, 2 if isinstance(exc, INPUT_ERRORS) else 1)
-    print(json.dumps(result.summary()) if args.json else format_summary(result))
+    print(result.to_json() if args.json else format_summary(result))
     return 0
 
 

@@ -58,7 +58,7 @@ def listing(sol_path: Path, nl_path: Path | None = None) -> str:
     notes: list[str] = []
     cols = _names(stub.with_name(stub.name + ".col"), sol.n_vars, "_svar", notes)
     rows = _names(stub.with_name(stub.name + ".row"), sol.n_cons, "_scon", notes, extra=True)
-    objective = _objective(nl_path, sol) if nl_path is not None else None
+    objective = _objective(nl_path, sol, sol_path) if nl_path is not None else None
     code = sol.solve_result_num
     status = "not stated (no objno line)" if code is None else f"{status_from_code(code).word} (solve_result_num {code})"
     if sol.objno is not None:
@@ -119,8 +119,8 @@ def _entity_name(target: str, i: int, cols: list[str], rows: list[str], n_cons: 
     return "problem"
 
 
-def _objective(nl_path: Path, sol: SolFile) -> float | None:
+def _objective(nl_path: Path, sol: SolFile, sol_path: Path) -> float | None:
     """Check the ``.sol`` against the ``.nl`` and evaluate the used objective at the returned point."""
     problem = read_nl(nl_path)
-    check_sol_matches(sol, problem.n_vars, problem.n_cons, nl_path)
+    check_sol_matches(sol, problem.n_vars, problem.n_cons, sol_path)
     return objective_at(problem, sol)

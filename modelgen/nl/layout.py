@@ -57,59 +57,56 @@ def full_leaves(node: Expr, full: tuple[int, ...]) -> list[tuple[Expr, tuple[int
     return [pair for arg in node.args for pair in full_leaves(arg, full)]
 
 
-def nonlinear_pairs(body: Affine) -> tuple[np.ndarray, np.ndarray]:
-    """(instance, variable) pairs of every variable occurring in the nonlinear terms."""
-    rows, cols = [], []
-    instance = np.arange(body.size).reshape(body.shape)
+def nonlinear_columns(body: Affine) -> np.ndarray:
+    """Variables of the nonlinear terms, one row per instance: shape (size, occurrences)."""
+    cols = []
     for term in body.nonlinear:
         for leaf, full in full_leaves(term, body.shape):
             if isinstance(leaf, VarRef):
-                extra = len(full) - len(body.shape)
-                rows.append(np.broadcast_to(instance.reshape(body.shape + (1,) * extra), full).reshape(-1))
-                cols.append(np.broadcast_to(leaf.index, full).reshape(-1))
-    if not rows:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate(rows), np.concatenate(cols)
+                cols.append(np.broadcast_to(leaf.index, full).reshape(body.size, -1))
+    return np.hstack(cols) if cols else np.zeros((body.size, 0), dtype=np.int64)
 
 
 def _entries(bodies: list[Affine], var_rank: np.ndarray) -> Entries:
-    """Merge linear and nonlinear occurrences per row: duplicates summed, zero linear terms dropped."""
-    n_rows = sum(b.size for b in bodies)
-    n_cols = len(var_rank)
+    """Merge linear and nonlinear occurrences per row: duplicates summed, zero linear terms dropped.
+
+    Each family's occurrences form a matrix with one row per instance; sorting along rows puts the
+    whole family in (row, column) order, so duplicates are adjacent and merge with ``reduceat``.
+    """
     rows, cols, vals, nonlin = [], [], [], []
     offset = 0
     for body in bodies:
-        terms = body.coef.shape[1]
-        rows.append(np.repeat(np.arange(offset, offset + body.size), terms))
-        cols.append(body.var.reshape(-1))
-        vals.append(body.coef.reshape(-1))
-        nonlin.append(np.zeros(body.size * terms, dtype=bool))
-        r, c = nonlinear_pairs(body)
-        rows.append(r + offset)
-        cols.append(c)
-        vals.append(np.zeros(len(r)))
-        nonlin.append(np.ones(len(r), dtype=bool))
+        nonlinear = nonlinear_columns(body)
+        matrix = var_rank[np.hstack([body.var, nonlinear])]
+        values = np.hstack([body.coef, np.zeros(nonlinear.shape)])
+        flags = np.hstack([np.zeros(body.var.shape, dtype=bool), np.ones(nonlinear.shape, dtype=bool)])
+        order = np.argsort(matrix, axis=1, kind="stable")
+        rows.append(np.repeat(np.arange(offset, offset + body.size), matrix.shape[1]))
+        cols.append(np.take_along_axis(matrix, order, axis=1).reshape(-1))
+        vals.append(np.take_along_axis(values, order, axis=1).reshape(-1))
+        nonlin.append(np.take_along_axis(flags, order, axis=1).reshape(-1))
         offset += body.size
-    if n_rows == 0:
-        return Entries(np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    row = np.concatenate(rows)
-    col = var_rank[np.concatenate(cols)]
-    key = row * max(n_cols, 1) + col
-    unique, inverse = np.unique(key, return_inverse=True)
-    val = np.bincount(inverse, weights=np.concatenate(vals), minlength=len(unique))
-    is_nonlinear = np.bincount(inverse, weights=np.concatenate(nonlin), minlength=len(unique)) > 0
-    keep = (val != 0) | is_nonlinear
-    unique, val = unique[keep], val[keep]
-    urow = unique // max(n_cols, 1)
+    n_rows = offset
+    if not rows or not sum(len(r) for r in rows):
+        return Entries(np.zeros(n_rows + 1, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    row, col, val, flag = (np.concatenate(a) for a in (rows, cols, vals, nonlin))
+    start = np.ones(len(row), dtype=bool)
+    start[1:] = (row[1:] != row[:-1]) | (col[1:] != col[:-1])
+    first = np.flatnonzero(start)
+    val = np.add.reduceat(val, first)
+    flag = np.logical_or.reduceat(flag, first)
+    row, col = row[first], col[first]
+    keep = (val != 0) | flag
+    row, col, val = row[keep], col[keep], val[keep]
     indptr = np.zeros(n_rows + 1, dtype=np.int64)
-    np.cumsum(np.bincount(urow, minlength=n_rows), out=indptr[1:])
-    return Entries(indptr, unique % max(n_cols, 1), val)
+    np.cumsum(np.bincount(row, minlength=n_rows), out=indptr[1:])
+    return Entries(indptr, col, val)
 
 
 def _mark(bodies: list[Affine], n_vars: int) -> np.ndarray:
     mark = np.zeros(n_vars, dtype=bool)
     for body in bodies:
-        mark[nonlinear_pairs(body)[1]] = True
+        mark[nonlinear_columns(body).reshape(-1)] = True
     return mark
 
 

@@ -68,10 +68,21 @@ def number_strings(values: np.ndarray) -> np.ndarray:
 
 
 def number_block(values: np.ndarray) -> Block:
-    """Numbers as text blocks, formatting each distinct value once."""
+    """Numbers as text: integral ones by digit arithmetic, others through their distinct values."""
     values = np.asarray(values, dtype=float).reshape(-1)
-    unique, inverse = np.unique(values, return_inverse=True)
-    return take(text_block(number_strings(unique)), inverse.reshape(-1))
+    n = len(values)
+    integral = (values == np.round(values)) & (np.abs(values) < 1e15)
+    blocks = []
+    if integral.any():
+        whole = np.where(integral, np.abs(values), 0).astype(np.int64)
+        blocks += [masked(const_block("-", n), integral & (values < 0)), masked(int_block(whole), integral)]
+    if not integral.all():
+        rest = ~integral
+        unique, inverse = np.unique(values[rest], return_inverse=True)
+        index = np.zeros(n, dtype=np.int64)
+        index[rest] = inverse.reshape(-1)
+        blocks.append(masked(take(text_block(number_strings(unique)), index), rest))
+    return stack(blocks, n)
 
 
 def stack(blocks: list[Block], n: int) -> Block:
@@ -92,18 +103,4 @@ def join(blocks: list[Block], n: int) -> bytes:
     if n == 0:
         return b""
     matrix, mask = stack(blocks, n)
-    return matrix[mask].tobytes()
-
-
-def interleave(first: list[Block], first_at: np.ndarray, second: list[Block], n: int) -> bytes:
-    """Two kinds of records merged: ``first`` records go to positions ``first_at`` of ``n``."""
-    a_matrix, a_mask = stack(first, len(first_at))
-    b_matrix, b_mask = stack(second, n - len(first_at))
-    wa, wb = a_matrix.shape[1], b_matrix.shape[1]
-    matrix = np.zeros((n, wa + wb), dtype=np.uint8)
-    mask = np.zeros((n, wa + wb), dtype=bool)
-    is_first = np.zeros(n, dtype=bool)
-    is_first[first_at] = True
-    matrix[is_first, :wa], mask[is_first, :wa] = a_matrix, a_mask
-    matrix[~is_first, wa:], mask[~is_first, wa:] = b_matrix, b_mask
     return matrix[mask].tobytes()

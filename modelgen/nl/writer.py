@@ -123,12 +123,13 @@ class _Text:
         if not len(present):
             return
         rows, nnz = len(present), len(entries.cols)
-        headers = [tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
-                   tb.int_block(lengths[present]), tb.const_block("\n", rows)]
-        body = [tb.int_block(entries.cols), tb.const_block(" ", nnz), tb.number_block(entries.vals),
-                tb.const_block("\n", nnz)]
-        head_pos = entries.indptr[present] + np.arange(rows)
-        self.out.write(tb.interleave(headers, head_pos, body, rows + nnz))
+        headers = tb.stack([tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
+                            tb.int_block(lengths[present]), tb.const_block("\n", rows)], rows)
+        owner = np.repeat(np.arange(rows), lengths[present])
+        opens_row = np.zeros(nnz, dtype=bool)
+        opens_row[entries.indptr[present]] = True
+        self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(entries.cols),
+                                tb.const_block(" ", nnz), tb.number_block(entries.vals), tb.const_block("\n", nnz)], nnz))
 
 
 class _Binary:

@@ -91,10 +91,16 @@ def obstacle_incursion(trajs: list[Trajectory], obstacles: tuple[ObstacleSpec, .
 def reintegrate(tr: Trajectory, rtol: float = 1e-9) -> dict[str, Any]:
     """Re-integrate ``ẋ = f(x, u)`` with SciPy under the interpolated controls, element by element.
 
+    The controls are the collocation polynomials of each element, clipped to their bounds (an
+    actuator cannot exceed them, and a polynomial through bang-bang node values overshoots).
+
     Returns the state error at the final time, each state's error relative to its range over the
     trajectory, and the largest of those.
     """
     model, grid = tr.model, tr.grid
+    limits = model.bounds(tr.params)
+    lo = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in model.control_names])
+    hi = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in model.control_names])
     x = tr.X[:, 0].astype(float)
     t_bounds = tr.t0 + grid.bounds * tr.T
 
@@ -103,7 +109,7 @@ def reintegrate(tr: Trajectory, rtol: float = 1e-9) -> dict[str, Any]:
 
         def rhs_e(t: float, state: np.ndarray, e: int = e) -> np.ndarray:
             s = np.clip((t - tr.t0) / tr.T, grid.bounds[e], grid.bounds[e + 1] - 1e-12)
-            u = tr.U @ grid.control_matrix(np.array([s]))[0]
+            u = np.clip(tr.U @ grid.control_matrix(np.array([s]))[0], lo, hi)
             return np.array(model.dynamics(state, u, tr.params), dtype=float)
 
         sol = solve_ivp(rhs_e, (lo, hi), x, rtol=rtol, atol=1e-9 * (1 + np.abs(x)), method="DOP853")

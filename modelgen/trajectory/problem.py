@@ -79,7 +79,12 @@ def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
     cost = mg.sum(weights * (t0 + prob.T))
     if scenario.effort > 0:
         for veh in prob.vehicles:
-            cost = cost + scenario.effort / prob.grid.n_colloc * mg.sum(veh.U * veh.U)
+            model = veh.spec.model
+            if model.effort is None:
+                density = mg.sum(veh.U * veh.U, axis=0)
+            else:
+                density = model.effort([veh.U[j] * veh.u_scale[j] for j in range(len(veh.u_scale))], veh.spec.params)
+            cost = cost + scenario.effort / prob.grid.n_colloc * mg.sum(density)
     m.minimize(cost, name="total_time")
 
 

@@ -37,7 +37,9 @@ Bounds = dict[str, tuple[float, float]]
 
 @dataclass(frozen=True)
 class VehicleModel:
-    """One vehicle type. ``path`` returns named expressions that must be ``≤ 0`` (normalised, order one)."""
+    """One vehicle type. ``path`` returns named expressions that must be ``≤ 0`` (normalised, order one);
+    ``effort`` (optional) an order-one control-effort density per slot, for the optional effort term
+    (default: the sum of squared scaled controls)."""
 
     name: str
     description: str
@@ -50,6 +52,7 @@ class VehicleModel:
     from_path: Callable[[np.ndarray, np.ndarray, dict[str, float]], tuple[np.ndarray, np.ndarray]]
     path: Callable[[Any, Any, dict[str, float]], dict[str, Any]] = field(default=lambda x, u, p: {})
     speed: Callable[[dict[str, float]], float] = field(default=lambda p: 1.0)
+    effort: Callable[[Any, dict[str, float]], Any] | None = None
 
     @property
     def state_names(self) -> list[str]:
@@ -184,6 +187,11 @@ def _pm_dynamics(x: Any, u: Any, p: dict[str, float]) -> list[Any]:
     ]
 
 
+def _pm_effort(u: Any, p: dict[str, float]) -> Any:
+    """Order-one control effort: thrust fraction, load factor away from 1, bank angle."""
+    return (u[0] / p["thrust_max"]) ** 2 + (u[1] - 1.0) ** 2 + (u[2] / p["mu_max"]) ** 2
+
+
 def _pm_bounds(p: dict[str, float]) -> Bounds:
     return {"V": (p["vmin"], p["vmax"]), "gamma": (-p["gamma_max"], p["gamma_max"]),
             "thrust": (p["thrust_min"], p["thrust_max"]), "n": (p["n_min"], p["n_max"]),
@@ -216,6 +224,6 @@ POINT_MASS_3D = register_model(VehicleModel(
     params={"mass": 65000.0, "S": 122.6, "CD0": 0.024, "K": 0.0375, "rho": 0.4135, "g": 9.80665,
             "vmin": 150.0, "vmax": 240.0, "gamma_max": 0.1, "thrust_min": 0.0,
             "thrust_max": 1.2e5, "n_min": 0.5, "n_max": 1.5, "mu_max": 0.5236},
-    dynamics=_pm_dynamics, bounds=_pm_bounds, from_path=_pm_from_path,
+    dynamics=_pm_dynamics, bounds=_pm_bounds, from_path=_pm_from_path, effort=_pm_effort,
     speed=lambda p: 0.5 * (p["vmin"] + p["vmax"]),
 ))

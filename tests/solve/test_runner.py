@@ -319,6 +319,11 @@ def test_solve_maps_values_back_and_warm_starts_from_a_result(tmp_path):
         second.value("z")
 
 
+def test_solve_builds_and_times_a_model_given_as_a_function(tmp_path):
+    result = solvers.solve(small_model, solver=shift_solver(tmp_path), stream=False)
+    assert result.times["build"] > 0 and result.value("y") == 11
+
+
 def test_warm_start_options_are_added_for_ipopt_only_and_never_override(tmp_path):
     ipopt = tmp_path / "ipopt"
     previous = object()
@@ -341,7 +346,7 @@ def test_failed_solve_keeps_the_run_folder_and_the_log(tmp_path):
     solver = fake_solver(tmp_path, 'print("EXIT: Restoration Failed!")\n')
     with pytest.raises(SolverFailedError) as info:
         solvers.solve(small_model(), solver=solver, stream=False)
-    folder = Path(str(info.value).split("The .nl is kept in ")[1].split(".\n")[0])
+    folder = Path(str(info.value).split("The run's files are in ")[1].split(".\n")[0])
     assert sorted(p.name for p in folder.iterdir()) == ["small.col", "small.log", "small.nl", "small.row"]
     assert "Restoration Failed" in (folder / "small.log").read_text()
 

@@ -160,8 +160,12 @@ def _record(payload: bytes, order: str = "<") -> bytes:
 
 def _hand_binary(order: str) -> bytes:
     """The byte layout of the AMPL Solver Library's binary .sol, built by hand with struct."""
-    i = lambda *v: struct.pack(f"{order}{len(v)}i", *v)  # noqa: E731
-    d = lambda *v: struct.pack(f"{order}{len(v)}d", *v)  # noqa: E731
+    def i(*values: int) -> bytes:
+        return struct.pack(f"{order}{len(values)}i", *values)
+
+    def d(*values: float) -> bytes:
+        return struct.pack(f"{order}{len(values)}d", *values)
+
     options = b"Options" + i(5, 1, 3, 0, 2, 2, 3, 3)
     mark = struct.pack(order + "i", len(options))  # the count leaves out vbtol's 8 bytes
     name = b"ipopt_zL_out\0"
@@ -281,3 +285,15 @@ def test_binary_record_with_wrong_end_mark():
 def test_read_sol_on_a_missing_file(tmp_path):
     with pytest.raises(SolFormatError, match="no.sol: open"):
         read_sol(tmp_path / "no.sol")
+
+
+def test_pyomos_reader_agrees_with_what_we_write(tmp_path):
+    asl = pytest.importorskip("pyomo.contrib.solver.solvers.asl_sol_reader")
+    path = write_sol(tmp_path / "peer.sol", _sample())
+    with open(path) as f:
+        peer = asl.parse_asl_sol_file(f)
+    assert peer.message == "solver: done\nsecond line"
+    assert peer.primals == [np.inf, 1 / 3] and peer.duals == [0.1, -1e300, 5e-324]
+    assert (peer.objno, peer.solve_code) == (0, 401)
+    assert peer.var_suffixes == {"zL": {1: 0.125}} and peer.con_suffixes == {"sstatus": {0: 1, 2: 3}}
+    assert peer.problem_suffixes == {"iters": 7}

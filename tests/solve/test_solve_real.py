@@ -18,7 +18,6 @@ from modelgen.sol import read_sol
 from modelgen.solvers import Status, read_run_sol, run_solver, solve
 
 REPO = Path(__file__).resolve().parents[2]
-CORPUS = REPO / ".." / "shared" / "nl-corpus"
 DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
 
 
@@ -29,13 +28,6 @@ def driver() -> Path:
                    stdout=subprocess.DEVNULL)
     assert DRIVER.is_file() and os.access(DRIVER, os.X_OK), f"{DRIVER} was not built"
     return DRIVER
-
-
-@pytest.fixture
-def corpus() -> Path:
-    if not CORPUS.is_dir():
-        pytest.skip("corpus not found")
-    return CORPUS
 
 
 def hs071() -> mg.Model:
@@ -171,14 +163,9 @@ def cli(argv: list[str], capsys) -> tuple[int, str, str]:
     return code, captured.out, captured.err
 
 
-def known(corpus: Path, name: str) -> dict:
-    manifest = json.loads((corpus / "MANIFEST.json").read_text())
-    return next(f for f in manifest["files"] if f["name"] == name)
-
-
 @pytest.mark.parametrize("folder, name", [(".", "hs071.nl"), (".", "hs104.nl"), (".", "hs118.nl"), (".", "polak1.nl"),
                                           (".", "biggsc4.nl"), ("binary", "expfitc.nl")])
-def test_run_json_on_corpus_files_reaches_the_known_optimum(driver, corpus, tmp_path, capsys, folder, name):
+def test_run_json_on_corpus_files_reaches_the_known_optimum(driver, corpus, manifest, tmp_path, capsys, folder, name):
     nl = tmp_path / name
     shutil.copy(corpus / folder / name, nl)
     code, out, err = cli(["run", str(nl), "--solver", str(driver), "--json"], capsys)
@@ -186,7 +173,7 @@ def test_run_json_on_corpus_files_reaches_the_known_optimum(driver, corpus, tmp_
     summary = json.loads(out)
     assert {"status", "solve_result_num", "message", "objective", "iterations", "solve_time_s"} <= summary.keys()
     assert summary["status"] == "solved" and summary["solve_result_num"] == 0
-    optimum = known(corpus, name)["known_optimum"]
+    optimum = next(f for f in manifest["files"] if f["name"] == name)["known_optimum"]
     assert summary["objective"] == pytest.approx(optimum["value"], abs=optimum["agreement_tolerance"])
     assert summary["iterations"] > 0 and summary["solve_time_s"] > 0
     assert "EXIT: Optimal Solution Found." in err

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Idempotent set-up of the AMPL-interfaced Ipopt driver: installs the Debian packages it needs
+# (only those missing, via apt-get) and builds bin/ipopt (and bin/nlcheck) when sources changed.
+#   bash solver_bin/setup.sh              driver build
+#   bash solver_bin/setup.sh --with-clang also clang + libclang-rt (for the sanitizer/fuzz builds)
+set -euo pipefail
+cd "$(dirname "$0")"
+
+pkgs=(coinor-libipopt-dev liblapack-dev libblas-dev g++ make)
+if [ "${1:-}" = "--with-clang" ]; then pkgs+=(clang libclang-rt-14-dev); fi
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  echo "solver_bin/setup: installing ${missing[*]}"
+  $sudo apt-get update -qq
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+if make -q all >/dev/null 2>&1; then
+  echo "solver_bin/setup: bin/ipopt is up to date"
+else
+  log=$(mktemp)
+  if ! make -j2 all >"$log" 2>&1; then
+    cat "$log" >&2
+    rm -f "$log"
+    echo "solver_bin/setup: build failed" >&2
+    exit 1
+  fi
+  rm -f "$log"
+  echo "solver_bin/setup: built bin/ipopt ($(./bin/ipopt -v))"
+fi

@@ -1,0 +1,82 @@
+"""Small models written with the modelgen API, with known optima, shared by the .nl tests.
+
+Each builder returns ``(model, optimum)``; the optima are the literature values of the
+Hock–Schittkowski collection (Hock & Schittkowski 1981; Schittkowski 1987).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+import modelgen as mg
+
+
+def hs071():
+    m = mg.Model("hs071")
+    x = m.var("x", 4, lb=1, ub=5, init=[1, 5, 5, 1])
+    m.minimize(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
+    m.subject_to("prod", x[0] * x[1] * x[2] * x[3] >= 25)
+    m.subject_to("norm", mg.sum(x ** 2) == 40)
+    return m, 17.0140172891
+
+
+def hs035():
+    m = mg.Model("hs035")
+    x = m.var("x", 3, lb=0, init=0.5)
+    m.minimize(9 - 8 * x[0] - 6 * x[1] - 4 * x[2] + 2 * x[0] ** 2 + 2 * x[1] ** 2 + x[2] ** 2
+               + 2 * x[0] * x[1] + 2 * x[0] * x[2])
+    m.subject_to("c", x[0] + x[1] + 2 * x[2] <= 3)
+    return m, 1.0 / 9.0
+
+
+def hs006():
+    m = mg.Model("hs006")
+    x = m.var("x", 2, init=[-1.2, 1.0])
+    m.minimize((1 - x[0]) ** 2)
+    m.subject_to("c", 10 * (x[1] - x[0] ** 2) == 0)
+    return m, 0.0
+
+
+def hs010():
+    m = mg.Model("hs010")
+    x = m.var("x", 2, init=[-10, 10])
+    m.minimize(x[0] - x[1])
+    m.subject_to("c", -3 * x[0] ** 2 + 2 * x[0] * x[1] - x[1] ** 2 + 1 >= 0)
+    return m, -1.0
+
+
+def hs076():
+    m = mg.Model("hs076")
+    x = m.var("x", 4, lb=0, init=0.5)
+    m.minimize(x[0] ** 2 + 0.5 * x[1] ** 2 + x[2] ** 2 + 0.5 * x[3] ** 2 - x[0] * x[2] + x[2] * x[3]
+               - x[0] - 3 * x[1] + x[2] - x[3])
+    a = np.array([[1, 2, 1, 1], [3, 1, 2, -1], [0, 1, 4, 0]], dtype=float)
+    m.subject_to("lin", mg.dot(a[:2], x), ub=[5, 4])
+    m.subject_to("lin3", mg.dot(a[2:], x) >= 1.5)
+    return m, -4.681818181
+
+
+def maximize_concave():
+    """max -(x-1)^2 - (y-2)^2 + 3 subject to a range on x + y: optimum 3 at (1, 2)."""
+    m = mg.Model("maxconcave")
+    v = m.var("v", 2, lb=-10, ub=10)
+    m.maximize(3 - (v[0] - 1) ** 2 - (v[1] - 2) ** 2)
+    m.subject_to("range", v[0] + v[1], lb=0, ub=5)
+    return m, 3.0
+
+
+def every_function():
+    """A model using every operator the writer emits, to check evaluation against other readers."""
+    m = mg.Model("functions")
+    x = m.var("x", 4, lb=0.2, ub=0.9, init=[0.3, 0.4, 0.5, 0.6])
+    y = m.var("y", (3, 4), lb=-1, ub=1, init=0.1)
+    p = np.linspace(0.5, 2.0, 4)
+    m.minimize(mg.sum(mg.exp(x) * p) + mg.sum(y ** 2) + mg.sqrt(x[0]) / x[1])
+    m.subject_to("trig", mg.sin(x) + mg.cos(y) - mg.tan(x * 0.5) + mg.atan(y) >= -10)
+    m.subject_to("hyp", mg.tanh(y) * mg.log(x) + mg.abs(y - 0.1) ** 1.5 <= 10)
+    m.subject_to("two", mg.atan2(y, x + 1) - y[0] * y[1] / (x + 2), lb=-5, ub=5)
+    m.subject_to("neg", -(x[0] * x[1]) - 2 * x[2] ** 3 + x[3] == -1.0)
+    m.subject_to("lin", mg.sum(y, axis=0) + x <= 3)
+    return m
+
+
+KNOWN_OPTIMA = {f.__name__: f for f in (hs071, hs035, hs006, hs010, hs076, maximize_concave)}
