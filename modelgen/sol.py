@@ -199,9 +199,12 @@ class _TextReader:
         return SolFile(message, options, *counts, duals, primals, objno, code, suffixes, vbtol, False, trailer)
 
     def message(self) -> str:
-        lines = []
-        while (line := self.next("the 'Options' line")).strip() != "Options":
-            lines.append(line.rstrip())
+        end = next((k for k, line in enumerate(self.lines) if line.strip() == "Options"), None)
+        if end is None:
+            raise self.error("no 'Options' line: the file is truncated, or the solver was run without -AMPL "
+                             "(modelgen reads .sol files that carry AMPL options and counts)", len(self.lines) + 1)
+        lines = [line.rstrip() for line in self.lines[:end]]
+        self.i = end + 1
         while lines and not lines[-1]:
             lines.pop()
         return "\n".join(lines)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import enum
+import errno
 import json
 import math
 import os
@@ -32,6 +33,9 @@ import numpy as np
 
 from modelgen.errors import (ModelgenError, NLFormatError, RunDirError, SolFormatError, SolMismatchError,
                              SolverFailedError, SolverNotFoundError, SolverOptionError, SolverTimeoutError)
+from modelgen.nl.evaluate import evaluate_objective
+from modelgen.nl.reader import read_nl
+from modelgen.nl.writer import write_nl
 from modelgen.sol import SolFile, read_sol
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -40,7 +44,8 @@ SOLVER_ENV = "MODELGEN_SOLVER"
 BUILD_HINT = "run `bash setup.sh` (or `bash solver_bin/setup.sh`) to build it"
 STOP_GRACE_S = 2.0
 LOG_TAIL_LINES = 15
-IPOPT_WARM_START_OPTIONS = {"warm_start_init_point": "yes"}
+IPOPT_WARM_START_OPTIONS = {"warm_start_init_point": "yes", "mu_init": "1e-06", "warm_start_bound_push": "1e-06",
+                            "warm_start_mult_bound_push": "1e-06"}
 
 
 class Status(enum.Enum):
@@ -186,7 +191,7 @@ def _log_seconds(log: str) -> float | None:
         return float(total[-1])
     without, evals = _IPOPT_WITHOUT_EVALS.findall(log), _IPOPT_EVALS.findall(log)
     if without:
-        return float(without[-1]) + (float(evals[-1]) if evals else 0.0)
+        return round(float(without[-1]) + (float(evals[-1]) if evals else 0.0), 9)
     return None
 
 
@@ -475,8 +480,6 @@ def used_objective(sol: SolFile, n_objs: int) -> int | None:
 
 def objective_at(problem: Any, sol: SolFile) -> float | None:
     """The objective the solver used, evaluated by our own ``.nl`` evaluator (on the read ``.nl``) at the returned point."""
-    from modelgen.nl.evaluate import evaluate_objective
-
     index = used_objective(sol, problem.n_objs)
     if index is None or not sol.n_primals:
         return None
@@ -494,8 +497,6 @@ def solve_nl(nl_path: str | os.PathLike, solver: str | os.PathLike | None = None
              options: Mapping[str, Any] | Sequence[str] | None = None, timeout: float | None = None,
              log: TextIO | None = None) -> Result:
     """Solve an ``.nl`` file from anywhere; the ``.sol`` is written beside it, values stay in ``.nl`` order."""
-    from modelgen.nl.reader import read_nl
-
     nl_path = Path(nl_path).resolve()
     solver_path = find_solver(solver)
     start = time.perf_counter()
@@ -515,7 +516,7 @@ def solve_nl(nl_path: str | os.PathLike, solver: str | os.PathLike | None = None
 def solve(model: Any, solver: str | os.PathLike | None = None,
           options: Mapping[str, Any] | Sequence[str] | None = None, timeout: float | None = None,
           run_dir: str | os.PathLike | None = None, keep: bool = False, warm_start: Result | None = None,
-          stream: bool = True) -> Result:
+          stream: bool = True, binary: bool = False) -> Result:
     """Write ``model`` as ``.nl``, run an AMPL solver on it, and map the ``.sol`` back to the model.
 
     ``model``: a Model, or a function without arguments that builds one (then ``times["build"]``
@@ -524,11 +525,9 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
     ``run_dir``: the folder for the ``.nl``, ``.row``/``.col``, ``.sol`` and log (kept; a temporary
     folder otherwise, kept only with ``keep=True`` or when the solve fails); ``warm_start``: a
     previous :class:`Result` whose primals and duals become the initial point; ``stream``: echo
-    the solver's log to stdout live.
+    the solver's log to stdout live; ``binary``: write a binary ``.nl`` (solvers answer with a
+    binary ``.sol``).
     """
-    from modelgen.nl.reader import read_nl
-    from modelgen.nl.writer import write_nl
-
     model, build_s = _built(model)
     solver_path = find_solver(solver)
     folder, made = _run_folder(run_dir)
@@ -536,7 +535,7 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
     arguments, hard_limit = solver_arguments(solver_path, options, timeout, warm_start)
     start = time.perf_counter()
     with _initial_point(model, warm_start) as dual_init:
-        nlmap = _write(write_nl, model, stub, dual_init)
+        nlmap = _write(model, stub, dual_init, binary)
     write_s = time.perf_counter() - start
     run = _run_keeping_log(nlmap.nl_path, solver_path, arguments, hard_limit, sys.stdout if stream else None, stub)
     start = time.perf_counter()
@@ -594,12 +593,12 @@ def _run_folder(run_dir: str | os.PathLike | None) -> tuple[Path, bool]:
     return folder, False
 
 
-def _write(write_nl: Any, model: Any, stub: Path, dual_init: np.ndarray | None) -> Any:
+def _write(model: Any, stub: Path, dual_init: np.ndarray | None, binary: bool) -> Any:
     """Write the ``.nl``, ``.row`` and ``.col``; a full disk or a read-only folder becomes a :class:`RunDirError`."""
     try:
-        return write_nl(model, stub, names=True, dual_init=dual_init)
+        return write_nl(model, stub, binary=binary, names=True, dual_init=dual_init)
     except OSError as exc:
-        reason = "the disk is full" if exc.errno == 28 else (exc.strerror or str(exc))
+        reason = "the disk is full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
         raise RunDirError(f"cannot write {stub}.nl: {reason}; free some space or choose another run_dir") from exc
 
 
@@ -614,7 +613,10 @@ def solver_arguments(solver: Path, options: Mapping[str, Any] | Sequence[str] | 
                      warm_start: Result | None = None) -> tuple[list[str], float | None]:
     """The options as ``key=value`` texts, with what the solver needs for a warm start and a wall limit; and the hard limit.
 
-    Ipopt gets ``warm_start_init_point=yes`` with a warm start. The bundled driver also gets
+    Ipopt gets ``IPOPT_WARM_START_OPTIONS`` with a warm start: start from the given point and
+    duals, with a small barrier parameter and small pushes away from the bounds (the bound
+    multipliers themselves are not carried by an ``.nl`` and start from Ipopt's defaults). The
+    bundled driver also gets
     ``max_wall_time=timeout``, so that it stops by itself and returns its last point (status
     ``limit``); the process is stopped ``STOP_GRACE_S`` later if it still runs. Options the caller
     gave are never overridden.

@@ -128,7 +128,7 @@ class Affine:
 
 def flatten(node: Expr, shape: tuple[int, ...], owner: Any, what: str) -> Affine:
     """Split, broadcast to ``shape`` and validate a family body; errors name ``what``."""
-    _check_leaves(node, owner, what)
+    _check_owner(node, owner, what)
     parts = _broadcast(split(node), shape)
     nonlinear = []
     const = np.broadcast_to(parts.const, shape).astype(float)
@@ -138,32 +138,43 @@ def flatten(node: Expr, shape: tuple[int, ...], owner: Any, what: str) -> Affine
         else:
             nonlinear.append(term if term.shape == shape else map_leaves(term, lambda a, extra: a, shape))
     size = int(np.prod(shape, dtype=np.int64))
-    coef = np.ascontiguousarray(parts.coef).reshape(size, -1)
-    var = np.ascontiguousarray(parts.var).reshape(size, -1)
+    terms = parts.coef.shape[-1]
+    coef = np.ascontiguousarray(parts.coef).reshape(size, terms)
+    var = np.ascontiguousarray(parts.var).reshape(size, terms)
     _check_finite(coef, what, shape, "coefficient")
     _check_finite(const.reshape(-1), what, shape, "constant")
+    for term in nonlinear:
+        _check_constants(term, what)
     return Affine(shape, coef, var, np.ascontiguousarray(const).reshape(-1), nonlinear)
 
 
-def _check_leaves(node: Expr, owner: Any, what: str) -> None:
+def _check_owner(node: Expr, owner: Any, what: str) -> None:
     for leaf, _ in leaves(node):
-        if isinstance(leaf, VarRef):
-            if leaf.owner is not owner:
-                raise ModelError(f"{what} uses a variable that is not defined in this model")
-        elif isinstance(leaf, Const):
-            bad = ~np.isfinite(leaf.value)
-            if bad.any():
-                kind = "NaN" if np.isnan(leaf.value).any() else "infinite"
-                raise ModelError(f"{what} has a {kind} constant in its expression")
+        if isinstance(leaf, VarRef) and leaf.owner is not owner:
+            raise ModelError(f"{what} uses a variable that is not defined in this model")
+
+
+def _check_constants(node: Expr, what: str) -> None:
+    for leaf, _ in leaves(node):
+        if isinstance(leaf, Const) and not np.isfinite(leaf.value).all():
+            kind = "a NaN" if np.isnan(leaf.value).any() else "an infinite"
+            raise ModelError(f"{what} has {kind} constant in a nonlinear term")
+
+
+def instance_label(flat: int, shape: tuple[int, ...]) -> str:
+    """``[i,j]`` of a flat C-order instance number (empty for a scalar family)."""
+    if not shape:
+        return ""
+    return "[" + ",".join(str(int(i)) for i in np.unravel_index(flat, shape)) + "]"
 
 
 def _check_finite(values: np.ndarray, what: str, shape: tuple[int, ...], kind: str) -> None:
     bad = ~np.isfinite(values)
     if bad.any():
         flat = int(np.flatnonzero(bad.reshape(values.shape[0], -1).any(axis=-1))[0])
-        where = f"{what}{list(np.unravel_index(flat, shape)) if shape else ''}"
+        where = f"{what}{instance_label(flat, shape)}"
         value = values.reshape(values.shape[0], -1)[flat][bad.reshape(values.shape[0], -1)[flat]][0]
-        raise ModelError(f"{where} has a {'NaN' if np.isnan(value) else 'infinite'} {kind}")
+        raise ModelError(f"{where} has {'a NaN' if np.isnan(value) else 'an infinite'} {kind}")
 
 
 @dataclass

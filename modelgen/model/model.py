@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .expr import ArrayLike, Expr, Relation, VarRef, as_expr
-from .family import Family, Objective, flatten
+from .family import Family, Objective, instance_label, flatten
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 
@@ -111,7 +111,7 @@ class Model:
             raise ModelError(f"constraint {name}: NaN bound")
         if (lo > hi).any():
             first = int(np.flatnonzero(lo > hi)[0])
-            raise ModelError(f"constraint {name}{list(np.unravel_index(first, shape))}: lower bound exceeds upper bound")
+            raise ModelError(f"constraint {name}{instance_label(first, shape)}: lower bound exceeds upper bound")
         affine.const = np.zeros(size)
         family = Family(name, shape, self.n_cons, affine, lo, hi)
         self.constraints[name] = family

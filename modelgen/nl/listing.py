@@ -77,9 +77,9 @@ def _bounds_text(lo: float, hi: float, body: str) -> str:
 
 
 def _names(problem: NLProblem) -> tuple[list[str], list[str], list[str], bool]:
-    stub = problem.path.with_suffix("")
-    cols = read_names(stub.with_suffix(".col"))
-    rows = read_names(stub.with_suffix(".row"))
+    stub = problem.path.parent / problem.path.stem
+    cols = read_names(f"{stub}.col")
+    rows = read_names(f"{stub}.row")
     found = cols is not None or rows is not None
     n, m = problem.n_vars, problem.n_cons
     var_names = cols[:n] if cols and len(cols) >= n else [f"x{j}" for j in range(n)]

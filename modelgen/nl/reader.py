@@ -312,8 +312,8 @@ def _parse_header(path: Path, lines: list[str]) -> tuple[bool, list[int], dict[s
 def read_nl(path: str | Path) -> NLProblem:
     """Read an .nl file; raises :class:`NLFormatError` with file, line/offset and problem."""
     path = Path(path)
-    if not path.exists() and path.with_suffix(".nl").exists():
-        path = path.with_suffix(".nl")
+    if not path.exists() and Path(f"{path}.nl").exists():
+        path = Path(f"{path}.nl")
     try:
         data = path.read_bytes()
     except OSError as e:

@@ -266,7 +266,7 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     """Write ``stub.nl`` (and ``stub.row``/``stub.col`` when ``names``) and return the position map."""
     stub_path = Path(stub)
     if stub_path.suffix == ".nl":
-        stub_path = stub_path.with_suffix("")
+        stub_path = stub_path.parent / stub_path.stem
     lay = layout(model)
     if dual_init is not None and np.shape(dual_init) != (model.n_cons,):
         raise ValueError(f"dual_init must have one value per constraint ({model.n_cons}), got shape {np.shape(dual_init)}")
@@ -275,10 +275,10 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     cols = column_names(model)[lay.var_perm] if labelled else None
     header = render_template("nl_header.j2", **header_counts(lay, model, binary, rows if names else None,
                                                             cols if names else None))
-    targets = {".nl": stub_path.with_suffix(".nl")}
+    targets = {".nl": Path(f"{stub_path}.nl")}
     if names:
-        targets[".row"] = stub_path.with_suffix(".row")
-        targets[".col"] = stub_path.with_suffix(".col")
+        targets[".row"] = Path(f"{stub_path}.row")
+        targets[".col"] = Path(f"{stub_path}.col")
     temps = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in targets.items()}
     try:
         with open(temps[".nl"], "wb") as out:

@@ -99,20 +99,18 @@ def reintegrate(tr: Trajectory, rtol: float = 1e-9) -> dict[str, Any]:
     """
     model, grid = tr.model, tr.grid
     limits = model.bounds(tr.params)
-    lo = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in model.control_names])
-    hi = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in model.control_names])
+    u_lo = np.array([limits.get(n, (-np.inf, np.inf))[0] for n in model.control_names])
+    u_hi = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in model.control_names])
     x = tr.X[:, 0].astype(float)
     t_bounds = tr.t0 + grid.bounds * tr.T
-
     for e in range(grid.n_el):
-        lo, hi = t_bounds[e], t_bounds[e + 1]
 
         def rhs_e(t: float, state: np.ndarray, e: int = e) -> np.ndarray:
             s = np.clip((t - tr.t0) / tr.T, grid.bounds[e], grid.bounds[e + 1] - 1e-12)
-            u = np.clip(tr.U @ grid.control_matrix(np.array([s]))[0], lo, hi)
+            u = np.clip(tr.U @ grid.control_matrix(np.array([s]))[0], u_lo, u_hi)
             return np.array(model.dynamics(state, u, tr.params), dtype=float)
 
-        sol = solve_ivp(rhs_e, (lo, hi), x, rtol=rtol, atol=1e-9 * (1 + np.abs(x)), method="DOP853")
+        sol = solve_ivp(rhs_e, (t_bounds[e], t_bounds[e + 1]), x, rtol=rtol, atol=1e-9 * (1 + np.abs(x)), method="DOP853")
         x = sol.y[:, -1]
     final = tr.X[:, -1]
     dense = tr.states_at(np.linspace(tr.t0, tr.tf, 401))

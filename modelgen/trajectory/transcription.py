@@ -125,7 +125,11 @@ def add_dynamics(m: Any, veh: VehicleNLP) -> None:
 
 
 def add_path_constraints(m: Any, veh: VehicleNLP) -> None:
-    """Path constraints ``g ≤ 0`` at the collocation nodes and at the evaluation points (10)."""
+    """Path constraints ``g ≤ 0`` at the collocation nodes and at the evaluation points (10).
+
+    State bounds hold at the nodes as variable bounds; they are repeated at the evaluation points
+    as linear ranges, since the interpolating polynomial can overshoot between nodes.
+    """
     grid, spec = veh.grid, veh.spec
     nx, nu = len(veh.x_scale), len(veh.u_scale)
     slots = grid.colloc_nodes
@@ -138,3 +142,9 @@ def add_path_constraints(m: Any, veh: VehicleNLP) -> None:
     for where, (x, u) in (("nodes", at_nodes), ("eval", at_eval)):
         for name, g in spec.model.path(x, u, spec.params).items():
             m.subject_to(f"path_{spec.name}_{name}_{where}", g <= 0.0)
+    limits = spec.model.bounds(spec.params)
+    for i, name in enumerate(spec.model.state_names):
+        lo, hi = limits.get(name, (-np.inf, np.inf))
+        if np.isfinite(lo) or np.isfinite(hi):
+            m.subject_to(f"bound_{spec.name}_{name}_eval", combine(xc, xw, veh.X[i]),
+                         lb=lo / veh.x_scale[i], ub=hi / veh.x_scale[i])

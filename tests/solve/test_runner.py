@@ -1,8 +1,10 @@
 """Running AMPL solvers: fake solver executables written here stand for crashes, hangs and bad output."""
 
+import argparse
+import errno
 import io
+import json
 import os
-import signal
 import sys
 import textwrap
 import time
@@ -11,11 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import modelgen as mg
 from modelgen import solvers
+from modelgen.cli import run as run_cli
 from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
                              SolverNotFoundError, SolverTimeoutError)
 from modelgen.solvers import (Status, find_solver, option_args, parse_log, parse_options, read_run_sol,
                               run_solver, status_from_code)
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def sol_text(n_cons: int = 1, n_vars: int = 2, code: int = 0, message: str = "fake: done") -> str:
@@ -270,9 +276,6 @@ def test_options_both_ways():
         parse_options(["max_iter"])
 
 
-REPO = Path(__file__).resolve().parents[2]
-
-
 def shift_solver(tmp_path: Path) -> Path:
     """Answers with the .nl's initial point + 1 and its initial duals + 1: shows what the .nl carried."""
     return fake_solver(tmp_path, f"""
@@ -290,9 +293,7 @@ def shift_solver(tmp_path: Path) -> Path:
     """, name="shift")
 
 
-def small_model():
-    import modelgen as mg
-
+def small_model() -> mg.Model:
     m = mg.Model("small")
     x = m.var("x", shape=(2, 2), init=[[1, 2], [3, 4]])
     y = m.var("y", init=10.0)
@@ -328,9 +329,10 @@ def test_warm_start_options_are_added_for_ipopt_only_and_never_override(tmp_path
     ipopt = tmp_path / "ipopt"
     previous = object()
     assert solvers.solver_arguments(ipopt, {"tol": 1e-9}, None, previous) == (
-        ["tol=1e-09", "warm_start_init_point=yes"], None)
-    assert solvers.solver_arguments(ipopt, ["warm_start_init_point=no"], None, previous)[0] == [
-        "warm_start_init_point=no"]
+        ["tol=1e-09", "warm_start_init_point=yes", "mu_init=1e-06", "warm_start_bound_push=1e-06",
+         "warm_start_mult_bound_push=1e-06"], None)
+    assert solvers.solver_arguments(ipopt, ["warm_start_init_point=no", "mu_init=0.1"], None, previous)[0][:3] == [
+        "warm_start_init_point=no", "mu_init=0.1", "warm_start_bound_push=1e-06"]
     assert solvers.solver_arguments(tmp_path / "knitro", None, None, previous) == ([], None)
 
 
@@ -365,14 +367,10 @@ def test_run_folder_that_cannot_be_made(tmp_path):
 
 
 def test_full_disk_while_writing_the_nl(tmp_path, monkeypatch):
-    import errno
-
-    import modelgen.nl.writer
-
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(modelgen.nl.writer, "write_nl", full)
+    monkeypatch.setattr(solvers, "write_nl", full)
     with pytest.raises(RunDirError, match="the disk is full"):
         solvers.solve(small_model(), solver=shift_solver(tmp_path), run_dir=tmp_path / "run", stream=False)
 
@@ -381,3 +379,16 @@ def test_solver_not_found_from_solve(monkeypatch):
     monkeypatch.setenv("PATH", "")
     with pytest.raises(SolverNotFoundError, match="not found on PATH"):
         solvers.solve(small_model(), solver="no-such-solver", stream=False)
+
+
+def test_run_command_reports_a_failed_run_as_json_status_error(tmp_path, capsys):
+    parser = argparse.ArgumentParser(prog="modelgen")
+    run_cli.register(parser.add_subparsers(required=True))
+    nlmap = mg.write_nl(small_model(), tmp_path / "prob")
+    fake = fake_solver(tmp_path, 'print("no luck")\n')
+    args = parser.parse_args(["run", str(nlmap.nl_path), "--solver", str(fake), "--json"])
+    code = args.func(args)
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert code == 1 and summary["status"] == "error" and summary["error"] == "SolverFailedError"
+    assert "no luck" in captured.err and "wrote no prob.sol" in summary["message"]

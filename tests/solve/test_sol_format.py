@@ -247,7 +247,7 @@ def test_bad_number_names_its_line():
 
 
 def test_missing_options_line():
-    assert "'Options' line was expected" in _error("Ipopt: something went wrong\n")
+    assert _error("Ipopt: something went wrong\n").startswith("bad.sol: line 2: no 'Options' line: the file is truncated")
 
 
 def test_counts_that_cannot_be():

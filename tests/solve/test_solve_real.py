@@ -139,6 +139,13 @@ def test_kept_run_folder_holds_every_file_and_lists_with_names(driver, tmp_path,
     assert "  x[1]  4.742999642" in out and "  prod  0.5522936589" in out
 
 
+def test_binary_solve_with_a_warm_start(driver):
+    cold = solve(hs071(), solver=driver, binary=True, stream=False)
+    assert cold.sol.binary and cold.objective == pytest.approx(17.0140173, rel=1e-7)
+    warm = solve(hs071(), solver=driver, binary=True, warm_start=cold, stream=False)
+    assert warm.sol.binary and warm.iterations < cold.iterations
+
+
 def test_binary_nl_gives_a_binary_sol_with_the_same_answer(driver, tmp_path):
     text_map = write_nl(hs071(), tmp_path / "text", binary=False)
     binary_map = write_nl(hs071(), tmp_path / "bin", binary=True)

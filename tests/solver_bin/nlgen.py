@@ -76,7 +76,8 @@ def _bound(lo, hi):
     return 0, [lo, hi]
 
 
-def write(spec: NLSpec, path, binary: bool = False) -> None:
+def write(spec: NLSpec, path, binary: bool = False) -> list[int]:
+    """Writes the file; returns the byte offsets at which segments start (for truncation tests)."""
     n, m = spec.n, len(spec.cons)
     nobj = 1 if spec.obj is not None else 0
     nlc = sum(1 for r in spec.cons if r.expr)
@@ -99,6 +100,7 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
         f" {nv} 0 0 0 0\t# common exprs: b,c,o,c1,o1\n"
     )
     out = bytearray(header.encode())
+    seg_starts: list[int] = []
 
     if binary:
         def key(c):
@@ -155,6 +157,7 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
                 line.append(f"{j} {float(a)!r}"); end()
 
     for k, (lin_d, ex) in enumerate(spec.defvars):
+        seg_starts.append(len(out))
         if binary:
             key("V"); i32(n + k); i32(len(lin_d)); i32(0)
         else:
@@ -162,21 +165,25 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
         lin(sorted(lin_d.items()))
         expr(ex)
     for i, r in enumerate(spec.cons):
+        seg_starts.append(len(out))
         key("C"); i32(i); end()
         expr(r.expr or [("n", 0.0)])
     if nobj:
+        seg_starts.append(len(out))
         if binary:
             key("O"); i32(0); i32(1 if spec.maximize else 0)
         else:
             line.append(f"O0 {1 if spec.maximize else 0}"); end()
         expr(spec.obj.expr or [("n", 0.0)])
     if spec.duals:
+        seg_starts.append(len(out))
         if binary:
             key("d"); i32(len(spec.duals))
         else:
             line.append(f"d{len(spec.duals)}"); end()
         lin(sorted(spec.duals.items()))
     if spec.x0:
+        seg_starts.append(len(out))
         if binary:
             key("x"); i32(len(spec.x0))
         else:
@@ -184,6 +191,7 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
         lin(sorted(spec.x0.items()))
 
     def bounds(seg, pairs):
+        seg_starts.append(len(out))
         key(seg); end()
         for lo, hi in pairs:
             code, vals = _bound(lo, hi)
@@ -202,6 +210,7 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
         for vs in rows_vars:
             for j in vs:
                 counts[j] += 1
+        seg_starts.append(len(out))
         if binary:
             key("k"); i32(n - 1)
         else:
@@ -214,18 +223,21 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
             else:
                 line.append(str(cum)); end()
         for i, (r, vs) in enumerate(zip(spec.cons, rows_vars)):
+            seg_starts.append(len(out))
             if binary:
                 key("J"); i32(i); i32(len(vs))
             else:
                 line.append(f"J{i} {len(vs)}"); end()
             lin([(j, r.lin.get(j, 0.0)) for j in vs])
     if nobj:
+        seg_starts.append(len(out))
         if binary:
             key("G"); i32(0); i32(len(obj_vars))
         else:
             line.append(f"G0 {len(obj_vars)}"); end()
         lin([(j, spec.obj.lin.get(j, 0.0)) for j in obj_vars])
     if spec.suffix:   # a real-valued variable suffix (read and ignored by the driver)
+        seg_starts.append(len(out))
         if binary:
             key("S"); i32(4); i32(2); i32(7); out.extend(b"scaling")
             i32(0); f64(2.0); i32(1); f64(0.5)
@@ -235,6 +247,50 @@ def write(spec: NLSpec, path, binary: bool = False) -> None:
             line.append("1 0.5"); end()
     with open(path, "wb") as fh:
         fh.write(bytes(out))
+    return seg_starts
+
+
+_UNARY = {15: abs, 16: lambda a: -a, 37: math.tanh, 38: math.tan, 39: math.sqrt, 40: math.sinh, 41: math.sin,
+          42: math.log10, 43: math.log, 44: math.exp, 45: math.cosh, 46: math.cos, 47: math.atanh, 49: math.atan,
+          50: math.asinh, 51: math.asin, 52: math.acosh, 53: math.acos, 77: lambda a: a * a}
+_BINARY = {0: lambda a, b: a + b, 1: lambda a, b: a - b, 2: lambda a, b: a * b, 3: lambda a, b: a / b,
+           5: lambda a, b: a ** b, 48: math.atan2, 76: lambda a, b: a ** b, 78: lambda a, b: a ** b}
+
+
+def evaluate(spec: NLSpec, x) -> tuple[float | None, list[float]]:
+    """Plain-Python values of the objective and the constraint bodies at x (an independent check)."""
+    cache: dict[int, float] = {}
+
+    def ev(toks):
+        pos = 0
+
+        def rec():
+            nonlocal pos
+            t = toks[pos]
+            pos += 1
+            if t[0] == "n":
+                return t[1]
+            if t[0] == "v":
+                if t[1] < spec.n:
+                    return x[t[1]]
+                k = t[1] - spec.n
+                if k not in cache:
+                    lin, ex = spec.defvars[k]
+                    cache[k] = sum(a * x[j] for j, a in lin.items()) + ev(ex)
+                return cache[k]
+            if t[0] == "sum":
+                return sum(rec() for _ in range(t[1]))
+            if t[1] in _UNARY:
+                return _UNARY[t[1]](rec())
+            a = rec()
+            b = rec()
+            return _BINARY[t[1]](a, b)
+        return rec() if toks else 0.0
+
+    def row(r):
+        return ev(r.expr) + sum(a * x[j] for j, a in r.lin.items())
+    f = row(spec.obj) if spec.obj is not None else None
+    return f, [row(r) for r in spec.cons]
 
 
 # --------------------------------------------------------------------------- operator coverage problems

@@ -1,0 +1,328 @@
+"""Expression templates: one small tree stands for a whole indexed family of scalar expressions.
+
+A node has a ``shape``, the numpy shape of the family it describes. Leaves carry arrays: a
+:class:`Const` holds the constant of every instance (broadcastable to the node's shape), a
+:class:`VarRef` the model-wide flat index of the variable used by every instance. ``x[:, 0] * p``
+therefore builds three nodes whatever the number of instances, the way AMPL's
+``subject to c {i in I}: x[i,0] * p[i] ...`` is one declaration, not one object per ``i``.
+
+Numpy arrays and Python numbers combine with nodes by numpy's broadcasting rules; constant
+sub-trees fold as they are built.
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+ArrayLike = Any
+
+UNARY_FUNCTIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "neg": np.negative, "abs": np.abs, "sin": np.sin, "cos": np.cos, "tan": np.tan,
+    "atan": np.arctan, "exp": np.exp, "log": np.log, "sqrt": np.sqrt, "tanh": np.tanh,
+    "sinh": np.sinh, "cosh": np.cosh, "asin": np.arcsin, "acos": np.arccos,
+    "asinh": np.arcsinh, "acosh": np.arccosh, "atanh": np.arctanh, "log10": np.log10,
+}
+BINARY_FUNCTIONS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
+    "add": np.add, "sub": np.subtract, "mul": np.multiply, "div": np.divide,
+    "pow": np.power, "atan2": np.arctan2,
+}
+
+
+class Expr:
+    """Base of every node. Arithmetic builds new nodes; comparisons build :class:`Relation`."""
+
+    __array_ufunc__ = None  # make numpy hand `array <op> expr` to our reflected operators
+    __hash__ = None  # type: ignore[assignment]  # `==` builds a relation, so nodes are not hashable
+    shape: tuple[int, ...]
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+    def __len__(self) -> int:
+        if not self.shape:
+            raise TypeError("len() of a scalar expression")
+        return self.shape[0]
+
+    def __add__(self, other: ArrayLike) -> Expr:
+        return apply("add", self, other)
+
+    def __radd__(self, other: ArrayLike) -> Expr:
+        return apply("add", other, self)
+
+    def __sub__(self, other: ArrayLike) -> Expr:
+        return apply("sub", self, other)
+
+    def __rsub__(self, other: ArrayLike) -> Expr:
+        return apply("sub", other, self)
+
+    def __mul__(self, other: ArrayLike) -> Expr:
+        return apply("mul", self, other)
+
+    def __rmul__(self, other: ArrayLike) -> Expr:
+        return apply("mul", other, self)
+
+    def __truediv__(self, other: ArrayLike) -> Expr:
+        return apply("div", self, other)
+
+    def __rtruediv__(self, other: ArrayLike) -> Expr:
+        return apply("div", other, self)
+
+    def __pow__(self, other: ArrayLike) -> Expr:
+        return apply("pow", self, other)
+
+    def __rpow__(self, other: ArrayLike) -> Expr:
+        return apply("pow", other, self)
+
+    def __neg__(self) -> Expr:
+        return apply("neg", self)
+
+    def __pos__(self) -> Expr:
+        return self
+
+    def __ge__(self, other: ArrayLike) -> Relation:
+        return Relation(self - other, 0.0, np.inf)
+
+    def __le__(self, other: ArrayLike) -> Relation:
+        return Relation(self - other, -np.inf, 0.0)
+
+    def __eq__(self, other: ArrayLike) -> Relation:  # type: ignore[override]
+        return Relation(self - other, 0.0, 0.0)
+
+    def __bool__(self) -> bool:
+        raise TypeError(
+            "an expression has no truth value; for a range write "
+            "model.subject_to(name, expr, lb=lo, ub=hi)"
+        )
+
+    def __getitem__(self, key: Any) -> Expr:
+        return map_leaves(self, lambda a, extra: a[_pad_key(key, extra)])
+
+    @property
+    def T(self) -> Expr:
+        return self.transpose()
+
+    def transpose(self, *axes: int) -> Expr:
+        """Permute the family axes, as ``numpy.transpose``."""
+        order = tuple(axes[0] if len(axes) == 1 and isinstance(axes[0], tuple) else axes) or tuple(
+            reversed(range(self.ndim))
+        )
+        ndim = self.ndim
+        return map_leaves(self, lambda a, extra: a.transpose(order + tuple(range(ndim, ndim + extra))))
+
+
+class Const(Expr):
+    """A constant per instance; ``value`` broadcasts to ``shape``."""
+
+    def __init__(self, value: ArrayLike):
+        self.value = np.asarray(value, dtype=float)
+        self.shape = self.value.shape
+
+    def is_scalar(self) -> bool:
+        """True when every instance has the same value (the node can be written once)."""
+        return self.value.ndim == 0
+
+
+class VarRef(Expr):
+    """Variables: ``index`` holds model-wide flat variable indices, one per instance."""
+
+    def __init__(self, index: np.ndarray, owner: Any):
+        self.index = np.asarray(index, dtype=np.int64)
+        self.owner = owner
+        self.shape = self.index.shape
+
+
+class Apply(Expr):
+    """An operator (by its name in :mod:`modelgen.nl.opcodes`) applied to one or two operands."""
+
+    def __init__(self, op: str, args: tuple[Expr, ...]):
+        self.op = op
+        self.args = args
+        self.shape = np.broadcast_shapes(*(a.shape for a in args))
+
+
+class Sum(Expr):
+    """The sum over the last axis of ``arg``: one ``sumlist`` per instance in the .nl file."""
+
+    def __init__(self, arg: Expr):
+        self.arg = arg
+        self.shape = arg.shape[:-1]
+        self.terms = arg.shape[-1]
+
+
+class Relation:
+    """``lo <= body <= hi`` for every instance; built by ``>=``, ``<=`` and ``==`` on expressions."""
+
+    def __init__(self, body: Expr, lo: ArrayLike, hi: ArrayLike):
+        self.body, self.lo, self.hi = body, lo, hi
+
+    def __bool__(self) -> bool:
+        raise TypeError(
+            "a constraint has no truth value; chained comparisons (lo <= e <= hi) cannot be "
+            "written in Python, use model.subject_to(name, e, lb=lo, ub=hi)"
+        )
+
+
+def as_expr(value: ArrayLike) -> Expr:
+    """Wrap numbers and numpy arrays as constants; expressions pass through."""
+    if isinstance(value, Expr):
+        return value
+    if isinstance(value, Relation):
+        raise TypeError("a constraint cannot be used inside an expression")
+    array = np.asarray(value)
+    if array.dtype == object:
+        raise TypeError(
+            "an array of expressions is not a modelgen expression: index variable arrays "
+            "instead of building numpy arrays of expressions"
+        )
+    return Const(array)
+
+
+def _is_const(node: Expr, value: float | None = None) -> bool:
+    if not isinstance(node, Const) or not node.is_scalar():
+        return False
+    return value is None or float(node.value) == value
+
+
+def apply(op: str, *operands: ArrayLike) -> Expr:
+    """Build ``op(operands)``, folding constants and the identities x+0, x*1, x/1, x**1, x*0."""
+    args = tuple(as_expr(a) for a in operands)
+    shape = np.broadcast_shapes(*(a.shape for a in args))
+    if all(isinstance(a, Const) for a in args):
+        fn = UNARY_FUNCTIONS[op] if len(args) == 1 else BINARY_FUNCTIONS[op]
+        with np.errstate(all="ignore"):
+            return Const(fn(*(a.value for a in args)))
+    if len(args) == 2:
+        left, right = args
+        if op == "add" and _is_const(left, 0.0) or op in ("mul",) and _is_const(left, 1.0):
+            return right
+        if op in ("add", "sub") and _is_const(right, 0.0) or op in ("mul", "div", "pow") and _is_const(right, 1.0):
+            return left
+        if op == "mul" and (_is_const(left, 0.0) or _is_const(right, 0.0)):
+            return Const(np.zeros(shape))
+        if op == "sub" and _is_const(left, 0.0):
+            return apply("neg", right)
+    if op == "neg" and isinstance(args[0], Apply) and args[0].op == "neg":
+        return args[0].args[0]
+    return Apply(op, args)
+
+
+def _pad_key(key: Any, extra: int) -> Any:
+    """Index the leading (family) axes only, leaving ``extra`` trailing axes of a summand alone."""
+    if extra == 0:
+        return key
+    key = key if isinstance(key, tuple) else (key,)
+    if any(k is Ellipsis for k in key):
+        return key + (slice(None),) * extra
+    return key + (Ellipsis,) + (slice(None),) * extra
+
+
+def map_leaves(node: Expr, fn: Callable[[np.ndarray, int], np.ndarray], shape: tuple[int, ...] | None = None) -> Expr:
+    """Apply an array operation to every non-scalar leaf, broadcast to the family ``shape`` first.
+
+    ``fn(array, extra)`` receives each leaf broadcast to its full shape: the family shape followed by
+    ``extra`` trailing axes, the summed axes of the enclosing :class:`Sum` nodes.
+    """
+    return _map(node, fn, node.shape if shape is None else shape, 0)
+
+
+def _map(node: Expr, fn: Callable[[np.ndarray, int], np.ndarray], full: tuple[int, ...], extra: int) -> Expr:
+    if isinstance(node, Const):
+        return node if node.is_scalar() else Const(fn(np.broadcast_to(node.value, full), extra))
+    if isinstance(node, VarRef):
+        return VarRef(fn(np.broadcast_to(node.index, full), extra), node.owner)
+    if isinstance(node, Apply):
+        return Apply(node.op, tuple(_map(a, fn, full, extra) for a in node.args))
+    if isinstance(node, Sum):
+        return Sum(_map(node.arg, fn, full + (node.terms,), extra + 1))
+    raise TypeError(f"not an expression node: {type(node).__name__}")
+
+
+def leaves(node: Expr) -> list[tuple[Expr, int]]:
+    """Every leaf with the number of summed axes above it, depth first."""
+    out: list[tuple[Expr, int]] = []
+    stack: list[tuple[Expr, int]] = [(node, 0)]
+    while stack:
+        item, extra = stack.pop()
+        if isinstance(item, Apply):
+            stack.extend((a, extra) for a in reversed(item.args))
+        elif isinstance(item, Sum):
+            stack.append((item.arg, extra + 1))
+        else:
+            out.append((item, extra))
+    return out
+
+
+def _function(op: str) -> Callable[[ArrayLike], Any]:
+    numeric = UNARY_FUNCTIONS[op]
+
+    def f(x: ArrayLike) -> Any:
+        if isinstance(x, Expr):
+            return apply(op, x)
+        return numeric(x)
+
+    f.__name__ = op
+    f.__doc__ = f"{op}(x) on an expression (builds a node) or on numbers (numpy's result)."
+    return f
+
+
+sin = _function("sin")
+cos = _function("cos")
+tan = _function("tan")
+atan = _function("atan")
+exp = _function("exp")
+log = _function("log")
+sqrt = _function("sqrt")
+tanh = _function("tanh")
+abs_ = _function("abs")
+sinh = _function("sinh")
+cosh = _function("cosh")
+asin = _function("asin")
+acos = _function("acos")
+asinh = _function("asinh")
+acosh = _function("acosh")
+atanh = _function("atanh")
+log10 = _function("log10")
+
+
+def atan2(y: ArrayLike, x: ArrayLike) -> Any:
+    """atan2(y, x) on expressions or numbers."""
+    if isinstance(y, Expr) or isinstance(x, Expr):
+        return apply("atan2", y, x)
+    return np.arctan2(y, x)
+
+
+def sum_(expr: ArrayLike, axis: int | tuple[int, ...] | None = None) -> Any:
+    """Sum over ``axis`` (all axes when None) of an expression family, or numpy's sum of numbers."""
+    if not isinstance(expr, Expr):
+        return np.sum(expr, axis=axis)
+    axes = tuple(range(expr.ndim)) if axis is None else (axis,) if isinstance(axis, int) else tuple(axis)
+    axes = tuple(sorted(a % expr.ndim for a in axes)) if expr.ndim else ()
+    if not axes:
+        return expr
+    keep = tuple(i for i in range(expr.ndim) if i not in axes)
+    moved = expr.transpose(keep + axes) if keep + axes != tuple(range(expr.ndim)) else expr
+    if len(axes) > 1:
+        moved = map_leaves(moved, lambda a, extra: a.reshape(a.shape[: len(keep)] + (-1,) + a.shape[len(keep) + len(axes):]))
+    if moved.shape[-1] == 0:
+        return Const(np.zeros(moved.shape[:-1]))
+    if isinstance(moved, Const):
+        return Const(np.sum(np.broadcast_to(moved.value, moved.shape), axis=-1))
+    if moved.shape[-1] == 1:
+        return moved[..., 0]
+    return Sum(moved)
+
+
+def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
+    """``matrix @ expr`` over the last axis of ``expr``: shape (..., n) -> (..., m) for an (m, n) matrix."""
+    a = np.asarray(matrix, dtype=float)
+    if not isinstance(expr, Expr):
+        return np.einsum("mn,...n->...m", a, np.asarray(expr, dtype=float))
+    if a.ndim != 2 or a.shape[1] != expr.shape[-1]:
+        raise ValueError(f"dot: matrix of shape {a.shape} does not match an expression of shape {expr.shape}")
+    return sum_(a * expr[..., None, :], axis=-1)

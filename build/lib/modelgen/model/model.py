@@ -1,0 +1,148 @@
+"""The Model: registries of variable arrays, constraint families and objectives."""
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError
+from .expr import ArrayLike, Expr, Relation, VarRef, as_expr
+from .family import Family, Objective, instance_label, flatten
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
+
+
+def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ModelError(
+            f"{kind} name {name!r} is not allowed: use ASCII letters, digits, '_' and '.', "
+            "starting with a letter or '_' (names go into .nl comments and .row/.col files)"
+        )
+    if name in taken:
+        raise ModelError(f"{kind} name {name!r} is already used in this model")
+
+
+class VarArray(VarRef):
+    """An indexed array of decision variables with bounds, initial values and fixings."""
+
+    def __init__(self, model: Model, name: str, shape: tuple[int, ...], start: int,
+                 lb: ArrayLike, ub: ArrayLike, init: ArrayLike | None):
+        super().__init__(np.arange(start, start + int(np.prod(shape, dtype=np.int64))).reshape(shape), model)
+        self.name = name
+        self.start = start
+        self.lb = np.array(np.broadcast_to(np.asarray(lb, dtype=float), shape))
+        self.ub = np.array(np.broadcast_to(np.asarray(ub, dtype=float), shape))
+        if np.isnan(self.lb).any() or np.isnan(self.ub).any():
+            raise ModelError(f"variable {name}: NaN bound")
+        if (self.lb > self.ub).any():
+            raise ModelError(f"variable {name}: a lower bound exceeds its upper bound")
+        self.init = np.clip(np.zeros(shape), self.lb, self.ub) if init is None else init
+        self.fixed = np.zeros(shape, dtype=bool)
+
+    @property
+    def init(self) -> np.ndarray:
+        """Initial values (written to the ``x`` segment), shaped like the variable."""
+        return self._init
+
+    @init.setter
+    def init(self, values: ArrayLike) -> None:
+        values = np.array(np.broadcast_to(np.asarray(values, dtype=float), self.shape))
+        if not np.isfinite(values).all():
+            raise ModelError(f"variable {self.name}: initial values must be finite")
+        self._init = values
+
+    def fix(self, values: ArrayLike | None = None, mask: ArrayLike | None = None) -> None:
+        """Fix the variables (all, or where ``mask`` is True) at ``values`` (default: their init)."""
+        where = np.ones(self.shape, dtype=bool) if mask is None else np.broadcast_to(np.asarray(mask, dtype=bool), self.shape)
+        vals = self._init if values is None else np.broadcast_to(np.asarray(values, dtype=float), self.shape)
+        if not np.isfinite(vals[where]).all():
+            raise ModelError(f"variable {self.name}: cannot fix at a non-finite value")
+        self.lb[where] = vals[where]
+        self.ub[where] = vals[where]
+        self._init[where] = vals[where]
+        self.fixed |= where
+
+    def __repr__(self) -> str:
+        return f"VarArray({self.name!r}, shape={self.shape})"
+
+
+class Model:
+    """An AMPL-style model: variables, constraint families and objectives, each declared once."""
+
+    def __init__(self, name: str = "model"):
+        self.name = name
+        self.variables: dict[str, VarArray] = {}
+        self.constraints: dict[str, Family] = {}
+        self.objectives: list[Objective] = []
+        self.n_vars = 0
+        self.n_cons = 0
+
+    def var(self, name: str, shape: int | tuple[int, ...] = (), lb: ArrayLike = -np.inf,
+            ub: ArrayLike = np.inf, init: ArrayLike | None = None) -> VarArray:
+        """Declare an array of variables; ``shape`` () gives a scalar variable."""
+        _check_name("variable", name, self.variables)
+        shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(int(s) for s in shape)
+        array = VarArray(self, name, shape, self.n_vars, lb, ub, init)
+        self.variables[name] = array
+        self.n_vars += array.size
+        return array
+
+    def subject_to(self, name: str, constraint: Relation | Expr, lb: ArrayLike | None = None,
+                   ub: ArrayLike | None = None) -> Family:
+        """Declare a constraint family: a relation (``e >= 1``, ``a == b``) or ``lb <= expr <= ub``."""
+        _check_name("constraint", name, self.constraints)
+        if isinstance(constraint, Relation):
+            if lb is not None or ub is not None:
+                raise ModelError(f"constraint {name}: give either a relation or lb/ub, not both")
+            body, lo, hi = constraint.body, constraint.lo, constraint.hi
+        else:
+            if lb is None and ub is None:
+                raise ModelError(f"constraint {name}: an expression needs lb and/or ub")
+            body = as_expr(constraint)
+            lo = -np.inf if lb is None else lb
+            hi = np.inf if ub is None else ub
+        shape = np.broadcast_shapes(body.shape, np.shape(lo), np.shape(hi))
+        affine = flatten(body, shape, self, f"constraint {name}")
+        size = affine.size
+        lo = np.broadcast_to(np.asarray(lo, dtype=float), shape).reshape(size) - affine.const
+        hi = np.broadcast_to(np.asarray(hi, dtype=float), shape).reshape(size) - affine.const
+        if np.isnan(lo).any() or np.isnan(hi).any():
+            raise ModelError(f"constraint {name}: NaN bound")
+        if (lo > hi).any():
+            first = int(np.flatnonzero(lo > hi)[0])
+            raise ModelError(f"constraint {name}{instance_label(first, shape)}: lower bound exceeds upper bound")
+        affine.const = np.zeros(size)
+        family = Family(name, shape, self.n_cons, affine, lo, hi)
+        self.constraints[name] = family
+        self.n_cons += size
+        return family
+
+    def minimize(self, expr: ArrayLike, name: str = "obj") -> Objective:
+        """Add an objective to minimise; the first objective is the one solvers use by default."""
+        return self._objective(expr, name, 0)
+
+    def maximize(self, expr: ArrayLike, name: str = "obj") -> Objective:
+        """Add an objective to maximise."""
+        return self._objective(expr, name, 1)
+
+    def _objective(self, expr: ArrayLike, name: str, sense: int) -> Objective:
+        _check_name("objective", name, {o.name: o for o in self.objectives})
+        body = as_expr(expr)
+        if body.shape != ():
+            raise ModelError(f"objective {name} must be scalar, got shape {body.shape}: use mg.sum")
+        objective = Objective(name, sense, flatten(body, (), self, f"objective {name}"))
+        self.objectives.append(objective)
+        return objective
+
+    def flat_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lower bounds, upper bounds and initial values of all variables in model order."""
+        arrays = list(self.variables.values())
+        if not arrays:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return (np.concatenate([v.lb.reshape(-1) for v in arrays]),
+                np.concatenate([v.ub.reshape(-1) for v in arrays]),
+                np.concatenate([v.init.reshape(-1) for v in arrays]))
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}: {self.n_vars} variables, {self.n_cons} constraints, {len(self.objectives)} objectives)"

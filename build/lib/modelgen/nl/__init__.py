@@ -1,0 +1,1 @@
+"""The .nl format: layout, writer, reader, evaluator, names and the operator table."""

@@ -1,0 +1,303 @@
+"""The .nl writer: a Model, laid out by :mod:`.layout`, into text (``g``) or binary (``b``) files.
+
+Segments are written in the order C, O, d, x, r, b, k, J, G. Every segment is produced with
+whole-array operations: a family's expression is rendered once into token columns and all its
+instances are formatted together. Files are written under temporary names and renamed only when
+complete, so a failure never leaves a half-written ``.nl`` behind.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import BinaryIO, Callable
+
+import numpy as np
+
+from ..model.model import Model
+from ..templating import render_template
+from .layout import Entries, Layout, layout
+from .names import column_names, row_names
+from .nlmap import NLMap
+from .opcodes import BY_CODE
+from . import textblocks as tb
+from .tokens import Column, render_terms
+
+CHUNK = 1 << 16
+
+
+def bound_codes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The .nl bound code of each row: 0 range, 1 upper, 2 lower, 3 free, 4 equal."""
+    has_lo, has_hi = np.isfinite(lo), np.isfinite(hi)
+    code = np.full(len(lo), 3, dtype=np.int8)
+    code[has_lo & ~has_hi] = 2
+    code[~has_lo & has_hi] = 1
+    code[has_lo & has_hi] = 0
+    code[has_lo & has_hi & (lo == hi)] = 4
+    return code
+
+
+def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | None,
+                  cols: np.ndarray | None) -> dict[str, object]:
+    """The numbers of the ten header lines; name lengths only when names are written."""
+    codes = bound_codes(lay.con_lo, lay.con_hi)
+    return {
+        "kind": "b" if binary else "g",
+        "name": model.name,
+        "n_vars": model.n_vars,
+        "n_cons": model.n_cons,
+        "n_objs": len(model.objectives),
+        "n_ranges": int((codes == 0).sum()),
+        "n_eqns": int((codes == 4).sum()),
+        "nlc": lay.nlc,
+        "nlo": lay.nlo,
+        "nlvc": lay.nlvc,
+        "nlvo": lay.nlvo,
+        "nlvb": lay.nlvb,
+        "arith": 1 if binary else 0,
+        "nnz_jac": int(len(lay.jacobian.cols)),
+        "nnz_grad": int(len(lay.gradients.cols)),
+        "max_row": int(np.strings.str_len(rows).max(initial=0)) if rows is not None else 0,
+        "max_col": int(np.strings.str_len(cols).max(initial=0)) if cols is not None else 0,
+    }
+
+
+class _Text:
+    """Text back end: one token a line, optional ``#`` comments, formatted as byte blocks."""
+
+    def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None):
+        self.out = out
+        self.comments = var_labels is not None
+        parts = [tb.const_block("v", len(var_rank)), tb.int_block(var_rank)]
+        if var_labels is not None:
+            parts += [tb.const_block("\t#", len(var_rank)), tb.text_block(var_labels)]
+        self.var_table = tb.stack(parts + [tb.const_block("\n", len(var_rank))], len(var_rank))
+
+    def write_lines(self, lines: list[str]) -> None:
+        self.out.write(("\n".join(lines) + "\n").encode("ascii"))
+
+    def _column(self, c: Column, rows: slice, n: int) -> tb.Block:
+        if c.kind == "o":
+            label = f"\t#{BY_CODE[int(c.value)].name}" if self.comments else ""
+            return tb.const_block(f"o{c.value}{label}\n", n)
+        if c.kind == "c":
+            return tb.const_block(f"{c.value}\n", n)
+        if c.kind == "v":
+            return tb.take(self.var_table, c.value[rows])
+        if not c.varies:
+            return tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n)
+        return tb.stack([tb.const_block("n", n), tb.number_block(c.value[rows]), tb.const_block("\n", n)], n)
+
+    def expressions(self, headers: Callable[[slice], tb.Block], columns: list[Column], n: int) -> None:
+        for start in range(0, n, CHUNK):
+            rows = slice(start, min(n, start + CHUNK))
+            count = rows.stop - rows.start
+            self.out.write(tb.join([headers(rows)] + [self._column(c, rows, count) for c in columns], count))
+
+    def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
+        self.write_lines([f"{key}{len(index)}"])
+        n = len(index)
+        if n:
+            self.out.write(tb.join([tb.int_block(index), tb.const_block(" ", n), tb.number_block(values),
+                                    tb.const_block("\n", n)], n))
+
+    def bounds(self, key: str, lo: np.ndarray, hi: np.ndarray, names: np.ndarray | None) -> None:
+        code = bound_codes(lo, hi)
+        n = len(code)
+        lo_block = tb.number_block(np.where(np.isfinite(lo), lo, 0))
+        hi_block = tb.number_block(np.where(np.isfinite(hi), hi, 0))
+        blocks = [tb.int_block(code),
+                  tb.masked(tb.const_block(" ", n), np.isin(code, (0, 2, 4))), tb.masked(lo_block, np.isin(code, (0, 2, 4))),
+                  tb.masked(tb.const_block(" ", n), np.isin(code, (0, 1))), tb.masked(hi_block, np.isin(code, (0, 1)))]
+        if self.comments and names is not None:
+            blocks += [tb.const_block("\t#", n), tb.text_block(names)]
+        self.write_lines([key])
+        self.out.write(tb.join(blocks + [tb.const_block("\n", n)], n))
+
+    def column_counts(self, counts: np.ndarray) -> None:
+        self.write_lines([f"k{len(counts)}"])
+        self.out.write(tb.join([tb.int_block(counts), tb.const_block("\n", len(counts))], len(counts)))
+
+    def entries(self, key: str, entries: Entries, first: int = 0) -> None:
+        lengths = np.diff(entries.indptr)
+        present = np.flatnonzero(lengths)
+        if not len(present):
+            return
+        rows, nnz = len(present), len(entries.cols)
+        headers = tb.stack([tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
+                            tb.int_block(lengths[present]), tb.const_block("\n", rows)], rows)
+        owner = np.repeat(np.arange(rows), lengths[present])
+        opens_row = np.zeros(nnz, dtype=bool)
+        opens_row[entries.indptr[present]] = True
+        self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(entries.cols),
+                                tb.const_block(" ", nnz), tb.number_block(entries.vals), tb.const_block("\n", nnz)], nnz))
+
+
+class _Binary:
+    """Binary back end: one-character keys, 32-bit little-endian ints, 64-bit doubles."""
+
+    def __init__(self, out: BinaryIO, var_rank: np.ndarray):
+        self.out, self.var_rank = out, var_rank
+
+    def write_lines(self, lines: list[str]) -> None:
+        self.out.write(("\n".join(lines) + "\n").encode("ascii"))
+
+    def expressions(self, headers: Callable[[slice], np.ndarray], columns: list[Column], n: int,
+                    header_ints: int = 1) -> None:
+        fields: list[tuple[str, str]] = [("h", "S1")] + [(f"h{i}", "<i4") for i in range(header_ints)]
+        for i, c in enumerate(columns):
+            if c.kind == "c":
+                fields.append((f"c{i}", "<i4"))
+            else:
+                fields += [(f"k{i}", "S1"), (f"c{i}", "<f8" if c.kind == "n" else "<i4")]
+        dtype = np.dtype(fields)
+        for start in range(0, n, CHUNK):
+            rows = slice(start, min(n, start + CHUNK))
+            rec = np.zeros(rows.stop - rows.start, dtype=dtype)
+            key, ints = headers(rows)
+            rec["h"] = key
+            for i in range(header_ints):
+                rec[f"h{i}"] = ints[i]
+            for i, c in enumerate(columns):
+                if c.kind != "c":
+                    rec[f"k{i}"] = c.kind
+                value = c.value[rows] if c.varies else c.value
+                rec[f"c{i}"] = self.var_rank[value] if c.kind == "v" else value
+            self.out.write(rec.tobytes())
+
+    def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
+        self.out.write(key.encode() + np.int32(len(index)).tobytes())
+        rec = np.zeros(len(index), dtype=[("i", "<i4"), ("v", "<f8")])
+        rec["i"], rec["v"] = index, values
+        self.out.write(rec.tobytes())
+
+    def bounds(self, key: str, lo: np.ndarray, hi: np.ndarray, names: np.ndarray | None) -> None:
+        code = bound_codes(lo, hi)
+        count = np.select([code == 0, code == 3], [2, 0], 1)
+        length = 1 + 8 * count
+        offset = np.concatenate([[0], np.cumsum(length)[:-1]])
+        buf = np.zeros(int(length.sum()), dtype=np.uint8)
+        buf[offset] = code.astype(np.uint8) + ord("0")
+        first = np.where(code == 1, hi, lo)
+        _put_doubles(buf, offset[count >= 1] + 1, first[count >= 1])
+        _put_doubles(buf, offset[count == 2] + 9, hi[count == 2])
+        self.out.write(key.encode() + buf.tobytes())
+
+    def column_counts(self, counts: np.ndarray) -> None:
+        self.out.write(b"k" + np.int32(len(counts)).tobytes() + counts.astype("<i4").tobytes())
+
+    def entries(self, key: str, entries: Entries, first: int = 0) -> None:
+        lengths = np.diff(entries.indptr)
+        present = np.flatnonzero(lengths)
+        if not len(present):
+            return
+        head = np.zeros(len(present), dtype=[("k", "S1"), ("i", "<i4"), ("m", "<i4")])
+        head["k"], head["i"], head["m"] = key, present + first, lengths[present]
+        body = np.zeros(len(entries.cols), dtype=[("j", "<i4"), ("v", "<f8")])
+        body["j"], body["v"] = entries.cols, entries.vals
+        head_bytes = head.view(np.uint8).reshape(-1, 9)
+        body_bytes = body.view(np.uint8).reshape(-1, 12)
+        head_off = np.arange(len(present)) * 9 + entries.indptr[present] * 12
+        buf = np.zeros(len(present) * 9 + len(body) * 12, dtype=np.uint8)
+        buf[head_off[:, None] + np.arange(9)] = head_bytes
+        entry_row = np.repeat(np.arange(len(present)), lengths[present])
+        body_off = (entry_row + 1) * 9 + np.arange(len(body)) * 12
+        buf[body_off[:, None] + np.arange(12)] = body_bytes
+        self.out.write(buf.tobytes())
+
+
+def _put_doubles(buf: np.ndarray, offsets: np.ndarray, values: np.ndarray) -> None:
+    buf[offsets[:, None] + np.arange(8)] = np.asarray(values, dtype="<f8").view(np.uint8).reshape(-1, 8)
+
+
+def _write_body(back: _Text | _Binary, model: Model, lay: Layout, binary: bool, comments: bool,
+                row_labels: np.ndarray | None, col_labels: np.ndarray | None,
+                dual_init: np.ndarray | None) -> None:
+    for name, body, first in lay.families:
+        if not body.is_nonlinear:
+            continue
+        columns = render_terms(body.nonlinear, body.shape)
+        if binary:
+            back.expressions(lambda rows, f=first: ("C", [np.arange(rows.start, rows.stop) + f]), columns, body.size)
+        else:
+            back.expressions(_text_headers("C", first, row_labels, comments), columns, body.size)
+    linear_start = lay.nlc
+    n_linear = model.n_cons - linear_start
+    if n_linear:
+        zero = [Column("n", 0.0)]
+        if binary:
+            back.expressions(lambda rows: ("C", [np.arange(rows.start, rows.stop) + linear_start]), zero, n_linear)
+        else:
+            back.expressions(_text_headers("C", linear_start, row_labels, comments), zero, n_linear)
+    for i, obj in enumerate(model.objectives):
+        columns = render_terms(obj.body.nonlinear, (), float(obj.body.const[0]))
+        if binary:
+            back.expressions(lambda rows, i=i, s=obj.sense: ("O", [np.full(1, i), np.full(1, s)]), columns, 1, header_ints=2)
+        else:
+            label = f"\t#{obj.name}" if comments else ""
+            back.expressions(lambda rows, i=i, s=obj.sense, lab=label: tb.const_block(f"O{i} {s}{lab}\n", 1), columns, 1)
+    if dual_init is not None:
+        duals = np.asarray(dual_init, dtype=float)[lay.con_perm]
+        rows = np.flatnonzero(duals)
+        back.pairs("d", rows, duals[rows])
+    rows = np.flatnonzero(lay.var_init)
+    back.pairs("x", rows, lay.var_init[rows])
+    if model.n_cons:
+        back.bounds("r", lay.con_lo, lay.con_hi, row_labels[: model.n_cons] if row_labels is not None else None)
+    if model.n_vars:
+        back.bounds("b", lay.var_lo, lay.var_hi, col_labels)
+        counts = np.bincount(lay.jacobian.cols, minlength=model.n_vars)
+        back.column_counts(np.cumsum(counts)[:-1])
+    back.entries("J", lay.jacobian)
+    back.entries("G", lay.gradients)
+
+
+def _text_headers(key: str, first: int, labels: np.ndarray | None, comments: bool) -> Callable[[slice], tb.Block]:
+    def headers(rows: slice) -> tb.Block:
+        n = rows.stop - rows.start
+        parts = [tb.const_block(key, n), tb.int_block(np.arange(rows.start + first, rows.stop + first))]
+        if comments and labels is not None:
+            parts += [tb.const_block("\t#", n), tb.text_block(labels[rows.start + first: rows.stop + first])]
+        return tb.stack(parts + [tb.const_block("\n", n)], n)
+    return headers
+
+
+def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, comments: bool = False,
+             names: bool = True, dual_init: np.ndarray | None = None) -> NLMap:
+    """Write ``stub.nl`` (and ``stub.row``/``stub.col`` when ``names``) and return the position map."""
+    stub_path = Path(stub)
+    if stub_path.suffix == ".nl":
+        stub_path = stub_path.parent / stub_path.stem
+    lay = layout(model)
+    if dual_init is not None and np.shape(dual_init) != (model.n_cons,):
+        raise ValueError(f"dual_init must have one value per constraint ({model.n_cons}), got shape {np.shape(dual_init)}")
+    labelled = names or (comments and not binary)
+    rows = row_names(model, lay) if labelled else None
+    cols = column_names(model)[lay.var_perm] if labelled else None
+    header = render_template("nl_header.j2", **header_counts(lay, model, binary, rows if names else None,
+                                                            cols if names else None))
+    targets = {".nl": Path(f"{stub_path}.nl")}
+    if names:
+        targets[".row"] = Path(f"{stub_path}.row")
+        targets[".col"] = Path(f"{stub_path}.col")
+    temps = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in targets.items()}
+    try:
+        with open(temps[".nl"], "wb") as out:
+            out.write(header.encode("ascii"))
+            if binary:
+                back: _Text | _Binary = _Binary(out, lay.var_rank)
+            else:
+                back = _Text(out, lay.var_rank, column_names(model) if comments else None)
+            _write_body(back, model, lay, binary, comments, rows if comments else None,
+                        cols if comments else None, dual_init)
+        if names:
+            for key, labels in ((".row", rows), (".col", cols)):
+                with open(temps[key], "w", encoding="ascii") as out:
+                    if len(labels):
+                        out.write("\n".join(labels.tolist()) + "\n")
+        for key, path in targets.items():
+            os.replace(temps[key], path)
+    finally:
+        for tmp in temps.values():
+            if tmp.exists():
+                tmp.unlink()
+    return NLMap.from_layout(model, lay, targets[".nl"], targets.get(".row"), targets.get(".col"), binary)

@@ -1,0 +1,178 @@
+"""The figures of scenarios.md, written as PNG files (matplotlib is an optional extra).
+
+- ``trajectories.png``: X–Y paths with evaluation points, obstacles, and the separation zones at
+  each pair's closest approach (Fig. 3a, 4a/c/e);
+- ``relative_motion.png``: ``r(b) − r(a)`` of every pair on a fine common time grid with the
+  exclusion region, which must not be entered (Fig. 4b/d/f);
+- ``x_time.png``: x against time with each timed obstacle's space–time region (Fig. 3b).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from modelgen.errors import ModelgenError
+from modelgen.trajectory.checks import obstacle_shape
+from modelgen.trajectory.polar import Ball
+from modelgen.trajectory.scenario import ObstacleSpec, Scenario
+from modelgen.trajectory.solution import Trajectory
+
+INSTALL_HINT = "matplotlib is needed for the figures: pip install 'modelgen[plots]' (bash setup.sh installs it)"
+
+
+class PlotsUnavailable(ModelgenError):
+    """matplotlib is not installed."""
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise PlotsUnavailable(INSTALL_HINT) from exc
+    return plt
+
+
+def _unit(scenario: Scenario, trajs: list[Trajectory]) -> tuple[float, str]:
+    """Plot in km when the scene is larger than 20 km."""
+    extent = max(np.ptp(tr.X[tr.axis_rows(("x", "y"))], axis=1).max() for tr in trajs)
+    return (1000.0, "km") if extent > 20_000 else (1.0, "m")
+
+
+def _obstacle_patch(obs: ObstacleSpec, k: float, plt: Any, t: float | None = None) -> Any:
+    centre = (obs.center + obs.velocity * (t or 0.0))[:2] / k
+    label = obs.name + (f"  (t ∈ [{obs.time[0]:g}, {obs.time[1]:g}] s)" if obs.time else "  (permanent)")
+    style = dict(alpha=0.35 if obs.time is None else 0.2, hatch=None if obs.time is None else "//",
+                 facecolor="grey", edgecolor="k", label=label)
+    if obs.shape == "box":
+        half = obs.size[:2] / k
+        return plt.Rectangle(centre - half, *(2 * half), **style)
+    if obs.shape in ("disk", "ball"):
+        return plt.Circle(centre, obs.size[0] / k, **style)
+    return plt.Polygon((obs.size - obs.center) / k + centre, closed=True, **style)
+
+
+def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
+                      closest: dict[str, dict[str, float]] | None = None) -> Path:
+    """X–Y projection: polynomial paths, straight segments, evaluation points, obstacles, zones."""
+    plt = _pyplot()
+    k, unit = _unit(scenario, trajs)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for obs in scenario.obstacles:
+        if {"x", "y"} <= set(obs.axes):
+            ax.add_patch(_obstacle_patch(obs, k, plt))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, tr in enumerate(trajs):
+        c = colours[i % len(colours)]
+        t = np.linspace(tr.t0, tr.tf, 400)
+        poly = tr.poly_positions(t, ("x", "y")) / k
+        ev = tr.eval_states()[tr.axis_rows(("x", "y"))] / k
+        ax.plot(*poly, color=c, label=f"{tr.name}: tf = {tr.tf:.1f} s")
+        ax.plot(*ev, "o--", color=c, ms=4, lw=0.8, alpha=0.7)
+        ax.plot(*poly[:, :1], "s", color=c, ms=7)
+        ax.plot(*poly[:, -1:], "*", color=c, ms=11)
+    if scenario.separation and closest:
+        half = scenario.separation.distance / 2 / k
+        names = [tr.name for tr in trajs]
+        for pair, entry in closest.items():
+            a, b = pair.split("-")
+            for n in (a, b):
+                tr = trajs[names.index(n)]
+                p = tr.segment_positions(np.array([entry["time_of_min"]]), ("x", "y"))[:, 0] / k
+                ax.add_patch(plt.Circle(p, half, fill=False, ls=":", color="k", lw=0.8))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    title = "paths (lines: polynomials; o--: evaluation points and straight segments)"
+    if scenario.separation:
+        title += f"\ndotted circles: half the separation ({scenario.separation.distance:g} m) at each pair's closest approach"
+    ax.set_title(f"{scenario.name}: {title}", fontsize=8)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
+    """``r(b) − r(a)`` for every pair while both exist, with the exclusion region of the zone."""
+    plt = _pyplot()
+    sep = scenario.separation
+    pairs = [(a, b) for a in range(len(trajs)) for b in range(a + 1, len(trajs))]
+    cols = min(3, len(pairs))
+    rows = int(np.ceil(len(pairs) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows), squeeze=False)
+    t_all = np.linspace(min(tr.t0 for tr in trajs), max(tr.tf for tr in trajs), 3000)
+    for ax, (a, b) in zip(axes.ravel(), pairs):
+        ta, tb = trajs[a], trajs[b]
+        t = t_all[ta.exists(t_all) & tb.exists(t_all)]
+        if sep.shape == "disk":
+            ax.add_patch(plt.Circle((0, 0), sep.distance, color="r", alpha=0.25, label="exclusion region"))
+        else:
+            d = sep.distance
+            ax.add_patch(plt.Rectangle((-d, -d), 2 * d, 2 * d, color="r", alpha=0.25, label="exclusion region"))
+        seg = tb.segment_positions(t, ("x", "y")) - ta.segment_positions(t, ("x", "y"))
+        poly = tb.poly_positions(t, ("x", "y")) - ta.poly_positions(t, ("x", "y"))
+        ax.plot(*poly, label="polynomials")
+        ax.plot(*seg, "--", lw=1, label="straight segments")
+        ax.plot(0, 0, "k+")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{tb.name} relative to {ta.name}", fontsize=9)
+        ax.set_xlabel("Δx (m)")
+        ax.set_ylabel("Δy (m)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in axes.ravel()[len(pairs):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{scenario.name}: relative motion on a common time grid", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_x_time(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
+    """x against time, with the space–time region of every obstacle that has a time window."""
+    plt = _pyplot()
+    k, unit = _unit(scenario, trajs)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for obs in scenario.obstacles:
+        if obs.time is None or "x" not in obs.axes:
+            continue
+        i = obs.axes.index("x")
+        half = obstacle_shape(obs)
+        reach = half.radius if isinstance(half, Ball) else np.max(np.abs(half.vertices[:, i]))
+        t = np.linspace(*obs.time, 50)
+        centre = obs.center[i] + obs.velocity[i] * t
+        ax.fill_between(t, (centre - reach) / k, (centre + reach) / k, color="grey", alpha=0.4,
+                        label=f"{obs.name}: x-extent while it exists")
+    for tr in trajs:
+        t = np.linspace(tr.t0, tr.tf, 400)
+        ax.plot(t, tr.poly_positions(t, ("x",))[0] / k, label=tr.name)
+        ax.plot(tr.eval_times, tr.eval_states()[tr.axis_rows(("x",))[0]] / k, "o", ms=3)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"x ({unit})")
+    ax.set_title(f"{scenario.name}: x against time (o: evaluation points)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_figures(scenario: Scenario, trajs: list[Trajectory], folder: Path,
+                  closest: dict[str, dict[str, float]] | None = None) -> dict[str, str]:
+    """Every figure that applies to the scenario; returns name -> path."""
+    folder = Path(folder)
+    out = {"trajectories": plot_trajectories(scenario, trajs, folder / "trajectories.png", closest)}
+    if scenario.separation and len(trajs) > 1:
+        out["relative_motion"] = plot_relative_motion(scenario, trajs, folder / "relative_motion.png")
+    if any(o.time is not None and "x" in o.axes for o in scenario.obstacles):
+        out["x_time"] = plot_x_time(scenario, trajs, folder / "x_time.png")
+    return {k: str(v) for k, v in out.items()}

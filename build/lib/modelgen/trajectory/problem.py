@@ -1,0 +1,135 @@
+"""Assemble a whole scenario into one modelgen Model, and map a solution back to trajectories.
+
+The NLP (13): minimise ``Σ_a w_a·tf(a)`` over every vehicle's node states and controls, free
+durations and avoidance duals, subject to the dynamics (7), path constraints (10), boundary
+conditions (11)–(12), obstacle avoidance (16)–(18) and pairwise avoidance (22)–(23), (32)–(34).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+import numpy as np
+
+import modelgen as mg
+from modelgen.trajectory import avoidance as av
+from modelgen.trajectory.initial import initial_duals
+from modelgen.trajectory.nodes import Grid, make_grid
+from modelgen.trajectory.scenario import Discretisation, Scenario
+from modelgen.trajectory.solution import Trajectory
+from modelgen.trajectory.transcription import Scaling, VehicleNLP, add_vehicle
+
+
+@dataclass
+class Problem:
+    """The model and the index maps needed to read trajectories and duals back out of it."""
+
+    scenario: Scenario
+    model: Any
+    grid: Grid
+    scaling: Scaling
+    T: Any
+    vehicles: list[VehicleNLP]
+    obstacles: list[av.Obstacle4D]
+    zone: av.Zone | None
+    obstacle_duals: dict[tuple[int, int], tuple[Any, Any]] = field(default_factory=dict)
+    pair_duals: dict[tuple[int, int], tuple[Any, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def n_pair_intervals(self) -> int:
+        """Interval pairs kept over all vehicle pairs (fewer with pruning)."""
+        return int(sum(len(p) for _, p in self.pair_duals.values()))
+
+
+def build(scenario: Scenario, disc: Discretisation | None = None) -> Problem:
+    """Build the NLP of ``scenario`` (optionally with another discretisation)."""
+    disc = disc or scenario.discretisation
+    grid = make_grid(disc.elements, disc.nodes, disc.eval_points, disc.family)
+    scaling = Scaling(scenario.length, scenario.time)
+    m = mg.Model(scenario.name.replace("-", "_"))
+    specs = scenario.vehicles
+    T = m.var("T", shape=len(specs), lb=[v.duration[0] / scaling.time for v in specs],
+              ub=[v.duration[1] / scaling.time for v in specs])
+    vehicles = [add_vehicle(m, a, v, grid, scaling, T[a]) for a, v in enumerate(specs)]
+    obstacles = [av.scaled_obstacle(o, scaling) for o in scenario.obstacles]
+    zone = av.scaled_zone(scenario.separation, scaling) if scenario.separation else None
+    prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone)
+    for a, veh in enumerate(vehicles):
+        for o, obs in enumerate(obstacles):
+            prob.obstacle_duals[a, o] = av.add_obstacle(m, veh, obs)
+    if zone is not None:
+        for a in range(len(vehicles)):
+            for b in range(a + 1, len(vehicles)):
+                pairs = av.interval_pairs(grid.ne, grid.ne, _window(vehicles[a]), _window(vehicles[b]), zone.prune)
+                if len(pairs):
+                    prob.pair_duals[a, b] = (av.add_pair(m, vehicles[a], vehicles[b], zone, pairs), pairs)
+    _objective(m, prob, scenario)
+    return prob
+
+
+def _window(veh: VehicleNLP) -> tuple[float, float, float, float]:
+    lo, hi = veh.spec.duration
+    return veh.t0, lo / veh.scaling.time, hi / veh.scaling.time, 1e-6
+
+
+def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
+    """(5) with optional weights, plus the optional control-effort term (off by default)."""
+    weights = np.array([v.weight for v in scenario.vehicles])
+    t0 = np.array([v.t0 for v in prob.vehicles])
+    cost = mg.sum(weights * (t0 + prob.T))
+    if scenario.effort > 0:
+        for veh in prob.vehicles:
+            model = veh.spec.model
+            if model.effort is None:
+                density = mg.sum(veh.U * veh.U, axis=0)
+            else:
+                density = model.effort([veh.U[j] * veh.u_scale[j] for j in range(len(veh.u_scale))], veh.spec.params)
+            cost = cost + scenario.effort / prob.grid.n_colloc * mg.sum(density)
+    m.minimize(cost, name="total_time")
+
+
+def initialise(prob: Problem, guesses: list[Trajectory]) -> None:
+    """Start values of every variable from the guesses, duals included (never zero duals)."""
+    L, Tr = prob.scaling.length, prob.scaling.time
+    for veh, g in zip(prob.vehicles, guesses):
+        veh.X.init = np.clip(g.X / veh.x_scale[:, None], veh.X.lb, veh.X.ub)
+        veh.U.init = np.clip(g.U / veh.u_scale[:, None], veh.U.lb, veh.U.ub)
+    prob.T.init = np.clip([g.T / Tr for g in guesses], prob.T.lb, prob.T.ub)
+    ne = prob.grid.ne
+    for (a, o), (y, aux) in prob.obstacle_duals.items():
+        obs, g = prob.obstacles[o], guesses[a]
+        k = np.arange(ne - 1)
+        corners = np.array([np.column_stack(obs.relative(*_scaled_eval(g, obs.axes, k + off, L, Tr)))
+                            for (off,) in av.OBSTACLE_CORNERS])
+        y.init = initial_duals(obs.cset, corners)
+        if aux is not None:
+            aux.init = np.abs(y.init[:, -1:])
+    for (a, b), (y, pairs) in prob.pair_duals.items():
+        ga, gb = guesses[a], guesses[b]
+        corners = np.array([
+            np.column_stack(av.pair_relative(*_scaled_eval(ga, prob.zone.axes, pairs[:, 0] + oa, L, Tr),
+                                             *_scaled_eval(gb, prob.zone.axes, pairs[:, 1] + ob, L, Tr)))
+            for oa, ob in av.PAIR_CORNERS])
+        cap = min(50.0, prob.zone.dual_time_bound)
+        y.init = initial_duals(prob.zone.cset, corners, time_cap=cap)
+
+
+def _scaled_eval(g: Trajectory, axes: tuple[str, ...], idx: np.ndarray, L: float, Tr: float) -> tuple[list[np.ndarray], np.ndarray]:
+    pts = g.eval_states()[g.axis_rows(axes)][:, idx] / L
+    return list(pts), g.eval_times[idx] / Tr
+
+
+def trajectories(prob: Problem, value: Callable[[Any], np.ndarray]) -> list[Trajectory]:
+    """Trajectories in user units from ``value(var) -> array`` (e.g. ``Result.value``)."""
+    T = np.asarray(value(prob.T), float) * prob.scaling.time
+    return [Trajectory(v.name, v.spec.model, v.spec.params, prob.grid, v.spec.start_time, float(T[a]),
+                       np.asarray(value(v.X)) * v.x_scale[:, None], np.asarray(value(v.U)) * v.u_scale[:, None])
+            for a, v in enumerate(prob.vehicles)]
+
+
+def with_discretisation(scenario: Scenario, elements: int | None = None, nodes: int | None = None,
+                        eval_points: int | None = None, family: str | None = None) -> Scenario:
+    """A copy of ``scenario`` with some discretisation settings overridden (None keeps them)."""
+    d = scenario.discretisation
+    new = Discretisation(elements or d.elements, nodes or d.nodes, eval_points or d.eval_points, family or d.family)
+    return replace(scenario, discretisation=new)

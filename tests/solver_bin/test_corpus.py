@@ -1,0 +1,66 @@
+"""The AMPL-written corpus (../shared/nl-corpus): every file is read and evaluated at its starting point
+(compared with the manifest's f(x0), g(x0)), and solved where the manifest's reference solve succeeds.
+Where Debian's Ipopt 3.11.9 ends elsewhere than the reference (CasADi's Ipopt 3.14.19), the file is named
+below with the reason."""
+from __future__ import annotations
+
+import json
+import pytest
+
+from conftest import CORPUS, corpus_path, eval_at_x0, run, solve
+
+MANIFEST = json.loads((CORPUS / "MANIFEST.json").read_text()) if CORPUS.is_dir() else {"files": []}
+ENTRIES = [e for e in MANIFEST["files"] if e.get("dir") != "extra"]
+IDS = [f"{e.get('dir', '.')}/{e['name']}".replace("./", "") for e in ENTRIES]
+
+# Files where 3.11.9 (this driver) and the 3.14.19 reference end at different points, with the reason.
+# Each maps to (reason, relative tolerance used for that file instead of 1e-6).
+DIFFERENT_END = {
+    "binary/kissing.nl": ("another local minimum: 3.11.9 stops at 0.844409 after 378 iterations, 3.14.19 "
+                          "at 0.846617 after 721 (both Solve_Succeeded; kissing-number problems have many)", 5e-3),
+    "binary/expfitc.nl": ("3.11.9 stops at 0.0233033, 3.14.19 at 0.0233046 (relative gap 5.6e-5); the SIF "
+                          "optimum is 0.023303, i.e. 3.11.9 is the closer one", 1e-4),
+}
+# Reference solves that do not succeed: the driver must not claim success either.
+WALL = {"binary/cresc132.nl": 20}
+
+
+@pytest.mark.parametrize("entry", ENTRIES, ids=IDS)
+def test_corpus_eval_matches_manifest(driver, entry):
+    d = eval_at_x0(driver, corpus_path(entry))
+    assert d["n"] == entry["n_vars"] and d["m"] == entry["n_cons"]
+    ref_f = entry["casadi"].get("f_x0")
+    if entry["name"] == "bigbank.nl" and entry.get("dir") == "binary":
+        ref_f = entry["independent_eval"]["f_x0"]   # CasADi misreads its 'l' constants (see the README)
+    if ref_f is not None:
+        assert d["f"] == pytest.approx(ref_f, rel=1e-10, abs=1e-12)
+    ref_g = entry["casadi"].get("g_x0")
+    if ref_g:
+        assert d["g"] == pytest.approx(ref_g, rel=1e-10, abs=1e-12)
+
+
+def test_corpus_extra_nonsmooth_refused(driver, tmp_path):
+    f = CORPUS / "extra" / "small14.ampl.nl"
+    if not f.exists():
+        pytest.skip("corpus not found")
+    r = run(driver, f, "-AMPL")
+    assert r.returncode == 2
+    assert "small14.ampl.nl" in r.stderr and "line" in r.stderr and "not supported" in r.stderr
+    assert not (CORPUS / "extra" / "small14.ampl.sol").exists()
+
+
+@pytest.mark.parametrize("entry", ENTRIES, ids=IDS)
+def test_corpus_solve(driver, entry, tmp_path):
+    key = f"{entry.get('dir', '.')}/{entry['name']}".replace("./", "")
+    ref = entry["casadi"]["ipopt"]
+    wall = WALL.get(key, 60)
+    st, sol = solve(driver, corpus_path(entry), tmp_path, "max_iter=3000", f"max_wall_time={wall}")
+    assert sol.nvar == entry["n_vars"] and len(sol.primals) == entry["n_vars"]
+    assert sol.ncon == entry["n_cons"] and len(sol.duals) == entry["n_cons"]
+    assert sol.binary == (entry.get("format") == "binary")
+    if not ref["success"]:
+        assert sol.solve_result_num >= 200, f"reference ended with {ref['status']}, driver claims success"
+        return
+    assert sol.solve_result_num < 100, f"{key}: {sol.message}"
+    reason, rtol = DIFFERENT_END.get(key, ("", 1e-6))
+    assert st["objective"] == pytest.approx(ref["objective"], rel=rtol, abs=1e-7), f"{key} {reason}"
