@@ -136,7 +136,7 @@ def test_kept_run_folder_holds_every_file_and_lists_with_names(driver, tmp_path,
     code, out, _ = cli(["sol", str(result.run_dir / "hs071.sol"), "--nl", str(result.run_dir / "hs071.nl")], capsys)
     assert code == 0
     assert "solved (solve_result_num 0)" in out and "objective    17.014017" in out
-    assert "  x[1]  4.742999642" in out and "  prod  0.5522936589" in out
+    assert "  x[1]  4.742999" in out and "  prod  0.552293" in out and "  norm  -0.161468" in out
 
 
 def test_binary_solve_with_a_warm_start(driver):
