@@ -1,6 +1,0 @@
-"""``python -m modelgen``: the same as the ``modelgen`` command."""
-import sys
-
-from .cli import main
-
-sys.exit(main())

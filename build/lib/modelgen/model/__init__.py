@@ -1,1 +1,0 @@
-"""What a user declares: variables, expressions, constraint families and objectives."""

@@ -1,1 +1,0 @@
-"""The .nl format: layout, writer, reader, evaluator, names and the operator table."""

@@ -1,5 +1,0 @@
-"""The paper's method on top of the modelling layer: collocation, 4-D obstacles, multi-vehicle avoidance.
-
-Data flow: scenario file -> :mod:`problem` (one Model) -> solve -> :mod:`solution` trajectories ->
-:mod:`checks` (dense-grid separation, obstacle incursion, re-integration) -> plots.
-"""
