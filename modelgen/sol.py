@@ -203,11 +203,8 @@ class _TextReader:
         if end is None:
             raise self.error("no 'Options' line: the file is truncated, or the solver was run without -AMPL "
                              "(modelgen reads .sol files that carry AMPL options and counts)", len(self.lines) + 1)
-        lines = [line.rstrip() for line in self.lines[:end]]
         self.i = end + 1
-        while lines and not lines[-1]:
-            lines.pop()
-        return "\n".join(lines)
+        return "\n".join(line.rstrip() for line in self.lines[:end]).strip("\n")
 
     def options(self) -> tuple[list[int], float | None, list[int]]:
         n = self.int("the number of AMPL options")
@@ -259,18 +256,12 @@ class _TextReader:
         table = "\n".join(self.block(tablines, "suffix table lines")) if tablen else None
         start = self.i
         rows = [line.split() for line in self.block(n, f"values of suffix {name!r}")]
-        convert = float if kind & KIND_REAL else int
-        try:
-            index = np.array([int(r[0]) for r in rows if len(r) == 2], dtype=np.int64)
-            values = np.array([convert(r[1]) for r in rows if len(r) == 2])
-        except ValueError:
-            bad = next(k for k, r in enumerate(rows) if not _is_suffix_row(r, convert))
-            raise self.error(f"bad value line of suffix {name!r}: {' '.join(rows[bad])!r}", start + bad + 1) from None
-        if index.size != n:
-            bad = next(k for k, r in enumerate(rows) if len(r) != 2)
-            raise self.error(f"suffix {name!r} value lines must be 'index value': {' '.join(rows[bad])!r}", start + bad + 1)
-        dtype = np.float64 if kind & KIND_REAL else np.int64
-        return Suffix(name, kind, index, values.astype(dtype).reshape(n), table)
+        convert, dtype = (float, np.float64) if kind & KIND_REAL else (int, np.int64)
+        bad = next((k for k, row in enumerate(rows) if not _is_suffix_row(row, convert)), None)
+        if bad is not None:
+            raise self.error(f"suffix {name!r}: expected 'index value', found {' '.join(rows[bad])!r}", start + bad + 1)
+        pairs = np.array(rows, dtype=str).reshape(n, 2)
+        return Suffix(name, kind, pairs[:, 0].astype(np.int64), pairs[:, 1].astype(dtype), table)
 
 
 def _is_float(text: str) -> bool:
@@ -282,11 +273,13 @@ def _is_float(text: str) -> bool:
 
 
 def _is_suffix_row(row: list[str], convert) -> bool:
+    if len(row) != 2:
+        return False
     try:
         int(row[0]), convert(row[1])
-    except (ValueError, IndexError):
+    except ValueError:
         return False
-    return len(row) == 2
+    return True
 
 
 class _BinaryReader:

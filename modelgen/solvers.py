@@ -87,15 +87,14 @@ def status_from_code(solve_result_num: int | None) -> Status:
 def find_solver(name_or_path: str | os.PathLike | None = None) -> Path:
     """The solver executable to run.
 
-    ``None`` means the default: ``$MODELGEN_SOLVER`` if set, else the bundled driver
+    ``None`` means the default: ``$MODELGEN_SOLVER`` (a name or a path) if set, else the bundled driver
     ``<repo>/solver_bin/bin/ipopt``, else ``ipopt`` on ``PATH``. A name (no ``/``) is looked up in
     ``$MODELGEN_SOLVER_<NAME>`` (e.g. ``MODELGEN_SOLVER_KNITRO``), then, for ``ipopt``, the bundled
     driver, then ``PATH``. A path must name an executable file.
     """
     if name_or_path is None:
-        if os.environ.get(SOLVER_ENV):
-            return _solver_at(Path(os.environ[SOLVER_ENV]), f"${SOLVER_ENV}")
-        return _solver_by_name("ipopt")
+        default = os.environ.get(SOLVER_ENV)
+        return find_solver(default) if default else _solver_by_name("ipopt")
     text = os.fspath(name_or_path)
     if os.sep in text or (os.altsep and os.altsep in text):
         return _solver_at(Path(text), "the solver path")

@@ -7,7 +7,7 @@ import sys
 
 from ..errors import ModelgenError
 
-SUBCOMMANDS = ("show",)
+SUBCOMMANDS = ("show", "example")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -279,6 +279,7 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     if names:
         targets[".row"] = Path(f"{stub_path}.row")
         targets[".col"] = Path(f"{stub_path}.col")
+    stub_path.parent.mkdir(parents=True, exist_ok=True)
     temps = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in targets.items()}
     try:
         with open(temps[".nl"], "wb") as out:

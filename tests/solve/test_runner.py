@@ -205,6 +205,8 @@ def test_solver_by_path_name_and_environment(monkeypatch, tmp_path):
     assert find_solver() == solver.resolve()
     monkeypatch.setenv("PATH", str(tmp_path))
     assert find_solver("mysolver") == solver
+    monkeypatch.setenv("MODELGEN_SOLVER", "mysolver")
+    assert find_solver() == solver
     solver.chmod(0o644)
     with pytest.raises(SolverNotFoundError, match="is not an executable file"):
         find_solver(str(solver))

@@ -137,6 +137,13 @@ def test_text_vbtol_quirk_count_written_two_too_high():
     assert sol.primals[0] == 1.5 and sol.primals[1] == -np.inf
 
 
+def test_text_with_leading_empty_line_and_no_values_returned():
+    sol = parse_sol(b"\n Couenne (stub.nl): Infeasible\n\nOptions\n3\n0\n1\n0\n140\n0\n110\n0\nobjno 0 220\n")
+    assert sol.message == " Couenne (stub.nl): Infeasible"
+    assert (sol.n_cons, sol.n_duals, sol.n_vars, sol.n_primals) == (140, 0, 110, 0)
+    assert sol.duals.size == sol.primals.size == 0 and sol.solve_result_num == 220
+
+
 def test_text_without_objno_line_or_with_objno_only():
     base = "msg\n\nOptions\n3\n1\n1\n0\n0\n0\n1\n1\n2.5\n"
     sol = parse_sol(base.encode())
@@ -263,7 +270,7 @@ def test_suffix_index_outside_the_variables():
 
 
 def test_suffix_value_line_damaged():
-    assert "line 19: bad value line of suffix 'zL'" in _error(GOOD_HEAD + "1\n2\n3\n4\nobjno 0 0\nsuffix 4 1 3 0 0\nzL\n0 x\n")
+    assert "line 19: suffix 'zL': expected 'index value', found '0 x'" in _error(GOOD_HEAD + "1\n2\n3\n4\nobjno 0 0\nsuffix 4 1 3 0 0\nzL\n0 x\n")
 
 
 def test_empty_file():
