@@ -97,7 +97,7 @@ def find_solver(name_or_path: str | os.PathLike | None = None) -> Path:
         return find_solver(default) if default else _solver_by_name("ipopt")
     text = os.fspath(name_or_path)
     if os.sep in text or (os.altsep and os.altsep in text):
-        return _solver_at(Path(text), "the solver path")
+        return _solver_at(Path(text))
     return _solver_by_name(text)
 
 
@@ -119,14 +119,15 @@ def _solver_by_name(name: str) -> Path:
     raise SolverNotFoundError(f"AMPL solver {name!r} not found on PATH; {hint}")
 
 
-def _solver_at(path: Path, origin: str) -> Path:
+def _solver_at(path: Path, origin: str = "") -> Path:
     path = path.expanduser()
     if _is_executable(path):
         return path.resolve()
     bundled = path.resolve() == BUNDLED_SOLVER.resolve()
     problem = "is not an executable file" if path.exists() else "does not exist"
     hint = f"; {BUILD_HINT}" if bundled else ""
-    raise SolverNotFoundError(f"AMPL solver {path} (from {origin}) {problem}{hint}")
+    source = f" (from {origin})" if origin else ""
+    raise SolverNotFoundError(f"AMPL solver {path}{source} {problem}{hint}")
 
 
 def _is_executable(path: Path) -> bool:

@@ -7,7 +7,7 @@ import sys
 
 from ..errors import ModelgenError
 
-SUBCOMMANDS = ("show", "example")
+SUBCOMMANDS = ("show", "example", "run", "sol")
 
 
 def build_parser() -> argparse.ArgumentParser:

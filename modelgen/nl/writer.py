@@ -23,6 +23,8 @@ from . import textblocks as tb
 from .tokens import Column, render_terms
 
 CHUNK = 1 << 16
+RUNS_MAX = 256
+UNIFORM_WIDTH_MAX = 32
 
 
 def bound_codes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -118,18 +120,46 @@ class _Text:
         self.out.write(tb.join([tb.int_block(counts), tb.const_block("\n", len(counts))], len(counts)))
 
     def entries(self, key: str, entries: Entries, first: int = 0) -> None:
+        """``J``/``G`` segments. Runs of rows with the same entry count (a family's rows usually are)
+        are written as uniform records, one per row; other rows go through the general path."""
         lengths = np.diff(entries.indptr)
         present = np.flatnonzero(lengths)
         if not len(present):
             return
-        rows, nnz = len(present), len(entries.cols)
+        change = np.flatnonzero(np.diff(lengths[present])) + 1
+        bounds = np.concatenate([[0], change, [len(present)]])
+        if len(bounds) > RUNS_MAX + 1:
+            self._general_entries(key, entries, present, first)
+            return
+        for start, stop in zip(bounds[:-1], bounds[1:]):
+            rows = present[start:stop]
+            width = int(lengths[rows[0]])
+            if width > UNIFORM_WIDTH_MAX:
+                self._general_entries(key, entries, rows, first)
+                continue
+            span = slice(int(entries.indptr[rows[0]]), int(entries.indptr[rows[-1] + 1]))
+            cols = entries.cols[span].reshape(len(rows), width)
+            vals = entries.vals[span].reshape(len(rows), width)
+            n = len(rows)
+            blocks = [tb.const_block(key, n), tb.int_block(rows + first), tb.const_block(f" {width}\n", n)]
+            for k in range(width):
+                blocks += [tb.int_block(cols[:, k]), tb.const_block(" ", n), tb.number_block(vals[:, k]),
+                           tb.const_block("\n", n)]
+            self.out.write(tb.join(blocks, n))
+
+    def _general_entries(self, key: str, entries: Entries, present: np.ndarray, first: int) -> None:
+        lengths = np.diff(entries.indptr)[present]
+        rows = len(present)
+        index = np.concatenate([np.arange(entries.indptr[r], entries.indptr[r + 1]) for r in present]) \
+            if rows < len(entries.indptr) - 1 else np.arange(len(entries.cols))
+        cols, vals, nnz = entries.cols[index], entries.vals[index], len(index)
         headers = tb.stack([tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
-                            tb.int_block(lengths[present]), tb.const_block("\n", rows)], rows)
-        owner = np.repeat(np.arange(rows), lengths[present])
+                            tb.int_block(lengths), tb.const_block("\n", rows)], rows)
+        owner = np.repeat(np.arange(rows), lengths)
         opens_row = np.zeros(nnz, dtype=bool)
-        opens_row[entries.indptr[present]] = True
-        self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(entries.cols),
-                                tb.const_block(" ", nnz), tb.number_block(entries.vals), tb.const_block("\n", nnz)], nnz))
+        opens_row[np.concatenate([[0], np.cumsum(lengths)[:-1]])] = True
+        self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(cols),
+                                tb.const_block(" ", nnz), tb.number_block(vals), tb.const_block("\n", nnz)], nnz))
 
 
 class _Binary:
