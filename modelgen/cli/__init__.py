@@ -7,7 +7,7 @@ import sys
 
 from ..errors import ModelgenError
 
-SUBCOMMANDS = ("show", "example", "run", "sol")
+SUBCOMMANDS = ("show", "example", "run", "sol", "solve", "table1")
 
 
 def build_parser() -> argparse.ArgumentParser:

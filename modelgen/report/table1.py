@@ -1,0 +1,125 @@
+"""Table I of the paper beside our measurements: rows, machine facts, and the Jinja2-rendered report."""
+from __future__ import annotations
+
+import base64
+import json
+import os
+import platform
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..templating import render_template
+
+
+@dataclass(frozen=True)
+class PaperCase:
+    """One case of the paper: the bundled scenario, its reported solve time and finishing times."""
+
+    scenario: str
+    label: str
+    paper_time_s: float | None
+    paper_finishing_times: dict[str, float]
+
+
+CASES: tuple[PaperCase, ...] = (
+    PaperCase("table1_case1", "1: 2 vehicles (Fig. 4a)", 1.015, {"a1": 19.0, "a2": 11.0}),
+    PaperCase("table1_case2", "2: 3 vehicles (Fig. 4c)", 5.564, {"a1": 19.0, "a2": 15.0, "a3": 20.0}),
+    PaperCase("table1_case3", "3: 4 vehicles (Fig. 4e)", 20.157, {"a1": 29.0, "a2": 15.0, "a3": 20.0}),
+    PaperCase("fig3_obstacles", "Fig. 3: one aircraft, two 4-D obstacles", None, {}),
+)
+PAPER_MACHINE = "AMPL + IPOPT on a 3.4 GHz quad-core desktop PC with 3 GB of RAM (about 2013)"
+
+
+def case_entry(case: PaperCase, results: dict[str, Any]) -> dict[str, Any]:
+    """``modelgen solve``'s results plus the paper's figures and the speed-up over them."""
+    solver_time = results.get("solver_time_s")
+    speedup = case.paper_time_s / solver_time if case.paper_time_s and solver_time else None
+    return {**results, "label": case.label, "paper_time_s": case.paper_time_s,
+            "paper_finishing_times": case.paper_finishing_times, "speedup": speedup}
+
+
+def machine() -> dict[str, Any]:
+    """What this run was measured on (the paper's hardware differs: ratios are indicative)."""
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu or platform.processor(), "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "platform": platform.platform()}
+
+
+def solver_version(solver: str) -> str:
+    """The first line the solver prints for ``-v``."""
+    try:
+        out = subprocess.run([solver, "-v"], capture_output=True, text=True, timeout=10)
+        return (out.stdout or out.stderr).strip().splitlines()[0]
+    except (OSError, subprocess.SubprocessError, IndexError):
+        return "unknown"
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def _times(values: dict[str, float] | None) -> str:
+    if not values:
+        return "–"
+    return ", ".join(f"{k} {v:.1f}" for k, v in values.items())
+
+
+def table_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
+    """Formatted cells of the table, one row per case."""
+    return [{
+        "case": c["label"],
+        "status": c["status"],
+        "paper": _fmt(c["paper_time_s"]),
+        "solver": _fmt(c["solver_time_s"]),
+        "pipeline": _fmt(c["pipeline_time_s"]),
+        "speedup": "–" if c["speedup"] is None else f"{c['speedup']:.0f}x",
+        "iterations": _fmt(c["iterations"]),
+        "objective": _fmt(c["objective"], 2),
+        "finishing": _times(c["finishing_times"]),
+        "paper_finishing": _times(c["paper_finishing_times"]),
+        "separation": _fmt(c["min_separation_ratio"]),
+        "separation_poly": _fmt(c["min_separation_ratio_poly"]),
+        "incursion": f"{c['max_obstacle_incursion']:.1e}" if c.get("max_obstacle_incursion") is not None else "–",
+        "reintegration": f"{c['reintegration_error']:.1e}" if c.get("reintegration_error") is not None else "–",
+    } for c in cases]
+
+
+def _figures(case: dict[str, Any], out: Path) -> list[dict[str, str]]:
+    figures = []
+    for key, path in case["files"].items():
+        if str(path).endswith(".png") and Path(path).exists():
+            data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+            figures.append({"name": key, "path": os.path.relpath(path, out), "data": data})
+    return figures
+
+
+def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
+    """``report.md``, the self-contained ``report.html`` and ``results.json`` in ``out``."""
+    rows = table_rows(summary["cases"])
+    context = {"summary": summary, "rows": rows, "paper_machine": PAPER_MACHINE,
+               "figures": {c["scenario"]: _figures(c, out) for c in summary["cases"]}}
+    paths = {"markdown": out / "report.md", "html": out / "report.html", "results": out / "results.json"}
+    paths["markdown"].write_text(render_template("table1_report.md.j2", **context))
+    paths["html"].write_text(render_template("table1_report.html.j2", **context))
+    paths["results"].write_text(json.dumps(summary, indent=2) + "\n")
+    return paths
+
+
+def terminal_table(summary: dict[str, Any]) -> str:
+    """The table as fixed-width text for the terminal."""
+    return render_template("table1_terminal.txt.j2", rows=table_rows(summary["cases"]), summary=summary)
