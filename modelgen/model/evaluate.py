@@ -5,6 +5,8 @@ written file checks the writer end to end.
 """
 from __future__ import annotations
 
+from typing import Any, Callable, Mapping
+
 import numpy as np
 
 from .expr import BINARY_FUNCTIONS, UNARY_FUNCTIONS, Apply, Const, Expr, Sum, VarRef
@@ -12,27 +14,30 @@ from .family import Affine
 from .model import Model
 
 
-def evaluate(node: Expr, x: np.ndarray) -> np.ndarray:
-    """Value of every instance of ``node`` at the model-wide flat point ``x``."""
+def evaluate(node: Expr, x: np.ndarray, functions: Mapping[str, Callable[..., Any]] | None = None) -> np.ndarray:
+    """Value of every instance of ``node`` at the model-wide flat point ``x``.
+
+    ``functions`` replaces the numpy implementation of operators by name; with object arrays of
+    another tool's variables as ``x`` this instantiates the model in that tool.
+    """
     if isinstance(node, Const):
         return np.broadcast_to(node.value, node.shape)
     if isinstance(node, VarRef):
         return x[node.index]
     if isinstance(node, Sum):
-        return evaluate(node.arg, x).sum(axis=-1)
+        return evaluate(node.arg, x, functions).sum(axis=-1)
     assert isinstance(node, Apply)
-    args = [evaluate(a, x) for a in node.args]
+    args = [evaluate(a, x, functions) for a in node.args]
+    table = {**UNARY_FUNCTIONS, **BINARY_FUNCTIONS, **(functions or {})}
     with np.errstate(all="ignore"):
-        if len(args) == 1:
-            return UNARY_FUNCTIONS[node.op](args[0])
-        return BINARY_FUNCTIONS[node.op](args[0], args[1])
+        return table[node.op](*args)
 
 
-def evaluate_body(body: Affine, x: np.ndarray) -> np.ndarray:
+def evaluate_body(body: Affine, x: np.ndarray, functions: Mapping[str, Callable[..., Any]] | None = None) -> np.ndarray:
     """A split family's body (linear + constant + nonlinear) for each instance, flattened."""
     total = (body.coef * x[body.var]).sum(axis=1) + body.const
     for term in body.nonlinear:
-        total = total + np.broadcast_to(evaluate(term, x), body.shape).reshape(-1)
+        total = total + np.broadcast_to(evaluate(term, x, functions), body.shape).reshape(-1)
     return total
 
 

@@ -7,16 +7,24 @@ cost per line is a handful of vectorised operations.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-Block = tuple[np.ndarray, np.ndarray]  # (uint8 matrix (n, w), bool mask (n, w) or (1, w))
+Block = tuple[np.ndarray, np.ndarray]
+SMALL = 64  # below this many records, formatting value by value beats the vectorised paths  # (uint8 matrix (n, w), bool mask (n, w) or (1, w))
 STR = np.dtypes.StringDType()
 
 
 def const_block(text: str, n: int) -> Block:
-    """The same text in every record."""
-    raw = np.frombuffer(text.encode("ascii"), dtype=np.uint8)
-    return np.broadcast_to(raw, (n, len(raw))), np.ones((1, len(raw)), dtype=bool)
+    """The same text in every record (one row, broadcast when blocks are joined)."""
+    return _const(text)
+
+
+@lru_cache(maxsize=4096)
+def _const(text: str) -> Block:
+    raw = np.frombuffer(text.encode("ascii"), dtype=np.uint8)[None, :]
+    return raw, np.ones(raw.shape, dtype=bool)
 
 
 _FOUR_DIGITS = np.frombuffer("".join(f"{i:04d}" for i in range(10000)).encode("ascii"), dtype=np.uint8).reshape(10000, 4)
@@ -71,6 +79,8 @@ def number_block(values: np.ndarray) -> Block:
     """Numbers as text: integral ones by digit arithmetic, others through their distinct values."""
     values = np.asarray(values, dtype=float).reshape(-1)
     n = len(values)
+    if n <= SMALL:
+        return text_block(number_strings(values))
     integral = (values == np.round(values)) & (np.abs(values) < 1e15)
     blocks = []
     if integral.any():
@@ -86,9 +96,16 @@ def number_block(values: np.ndarray) -> Block:
 
 
 def stack(blocks: list[Block], n: int) -> Block:
-    """One block made of ``blocks`` side by side (for tables that are looked up later)."""
-    matrix = np.hstack([np.broadcast_to(m, (n, m.shape[1])) for m, _ in blocks])
-    mask = np.hstack([np.broadcast_to(k, (n, k.shape[1])) for _, k in blocks])
+    """One block made of ``blocks`` side by side (single-row blocks repeat for every record)."""
+    width = sum(m.shape[1] for m, _ in blocks)
+    matrix = np.empty((n, width), dtype=np.uint8)
+    mask = np.empty((n, width), dtype=bool)
+    at = 0
+    for m, k in blocks:
+        w = m.shape[1]
+        matrix[:, at:at + w] = m
+        mask[:, at:at + w] = k
+        at += w
     return matrix, mask
 
 
