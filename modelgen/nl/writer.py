@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import BinaryIO, Callable
+from typing import BinaryIO
 
 import numpy as np
 
@@ -66,9 +66,11 @@ def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | No
 class _Text:
     """Text back end: one token a line, optional ``#`` comments, formatted as byte blocks."""
 
-    def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None):
+    def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None,
+                 row_labels: np.ndarray | None):
         self.out = out
         self.comments = var_labels is not None
+        self.row_labels = row_labels
         parts = [tb.const_block("v", len(var_rank)), tb.int_block(var_rank)]
         if var_labels is not None:
             parts += [tb.const_block("\t#", len(var_rank)), tb.text_block(var_labels)]
@@ -89,11 +91,22 @@ class _Text:
             return tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n)
         return tb.stack([tb.const_block("n", n), tb.number_block(c.value[rows]), tb.const_block("\n", n)], n)
 
-    def expressions(self, headers: Callable[[slice], tb.Block], columns: list[Column], n: int) -> None:
+    def constraints(self, first: int, n: int, columns: list[Column]) -> None:
+        """``C`` segments of rows ``first .. first+n-1``, all with the same token columns."""
         for start in range(0, n, CHUNK):
             rows = slice(start, min(n, start + CHUNK))
             count = rows.stop - rows.start
-            self.out.write(tb.join([headers(rows)] + [self._column(c, rows, count) for c in columns], count))
+            numbers = np.arange(first + rows.start, first + rows.stop)
+            head = [tb.const_block("C", count), tb.int_block(numbers)]
+            if self.comments and self.row_labels is not None:
+                head += [tb.const_block("\t#", count), tb.text_block(self.row_labels[numbers])]
+            head.append(tb.const_block("\n", count))
+            self.out.write(tb.join(head + [self._column(c, rows, count) for c in columns], count))
+
+    def objective(self, index: int, sense: int, name: str, columns: list[Column]) -> None:
+        label = f"\t#{name}" if self.comments else ""
+        self.out.write(tb.join([tb.const_block(f"O{index} {sense}{label}\n", 1)]
+                               + [self._column(c, slice(0, 1), 1) for c in columns], 1))
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.write_lines([f"{key}{len(index)}"])
@@ -171,9 +184,9 @@ class _Binary:
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def expressions(self, headers: Callable[[slice], np.ndarray], columns: list[Column], n: int,
-                    header_ints: int = 1) -> None:
-        fields: list[tuple[str, str]] = [("h", "S1")] + [(f"h{i}", "<i4") for i in range(header_ints)]
+    def _records(self, key: str, header: list[np.ndarray], columns: list[Column], n: int) -> None:
+        """``n`` records: ``key``, the header ints, then the tokens (fixed layout per family)."""
+        fields: list[tuple[str, str]] = [("h", "S1")] + [(f"h{i}", "<i4") for i in range(len(header))]
         for i, c in enumerate(columns):
             if c.kind == "c":
                 fields.append((f"c{i}", "<i4"))
@@ -183,16 +196,21 @@ class _Binary:
         for start in range(0, n, CHUNK):
             rows = slice(start, min(n, start + CHUNK))
             rec = np.zeros(rows.stop - rows.start, dtype=dtype)
-            key, ints = headers(rows)
             rec["h"] = key
-            for i in range(header_ints):
-                rec[f"h{i}"] = ints[i]
+            for i, ints in enumerate(header):
+                rec[f"h{i}"] = ints[rows]
             for i, c in enumerate(columns):
                 if c.kind != "c":
                     rec[f"k{i}"] = c.kind
                 value = c.value[rows] if c.varies else c.value
                 rec[f"c{i}"] = self.var_rank[value] if c.kind == "v" else value
             self.out.write(rec.tobytes())
+
+    def constraints(self, first: int, n: int, columns: list[Column]) -> None:
+        self._records("C", [np.arange(first, first + n)], columns, n)
+
+    def objective(self, index: int, sense: int, name: str, columns: list[Column]) -> None:
+        self._records("O", [np.full(1, index), np.full(1, sense)], columns, 1)
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.out.write(key.encode() + np.int32(len(index)).tobytes())
@@ -239,32 +257,15 @@ def _put_doubles(buf: np.ndarray, offsets: np.ndarray, values: np.ndarray) -> No
     buf[offsets[:, None] + np.arange(8)] = np.asarray(values, dtype="<f8").view(np.uint8).reshape(-1, 8)
 
 
-def _write_body(back: _Text | _Binary, model: Model, lay: Layout, binary: bool, comments: bool,
-                row_labels: np.ndarray | None, col_labels: np.ndarray | None,
-                dual_init: np.ndarray | None) -> None:
-    for name, body, first in lay.families:
-        if not body.is_nonlinear:
-            continue
-        columns = render_terms(body.nonlinear, body.shape)
-        if binary:
-            back.expressions(lambda rows, f=first: ("C", [np.arange(rows.start, rows.stop) + f]), columns, body.size)
-        else:
-            back.expressions(_text_headers("C", first, row_labels, comments), columns, body.size)
-    linear_start = lay.nlc
-    n_linear = model.n_cons - linear_start
-    if n_linear:
-        zero = [Column("n", 0.0)]
-        if binary:
-            back.expressions(lambda rows: ("C", [np.arange(rows.start, rows.stop) + linear_start]), zero, n_linear)
-        else:
-            back.expressions(_text_headers("C", linear_start, row_labels, comments), zero, n_linear)
+def _write_body(back: _Text | _Binary, model: Model, lay: Layout, row_labels: np.ndarray | None,
+                col_labels: np.ndarray | None, dual_init: np.ndarray | None) -> None:
+    for _, body, first in lay.families:
+        if body.is_nonlinear:
+            back.constraints(first, body.size, render_terms(body.nonlinear, body.shape))
+    if model.n_cons > lay.nlc:
+        back.constraints(lay.nlc, model.n_cons - lay.nlc, [Column("n", 0.0)])
     for i, obj in enumerate(model.objectives):
-        columns = render_terms(obj.body.nonlinear, (), float(obj.body.const[0]))
-        if binary:
-            back.expressions(lambda rows, i=i, s=obj.sense: ("O", [np.full(1, i), np.full(1, s)]), columns, 1, header_ints=2)
-        else:
-            label = f"\t#{obj.name}" if comments else ""
-            back.expressions(lambda rows, i=i, s=obj.sense, lab=label: tb.const_block(f"O{i} {s}{lab}\n", 1), columns, 1)
+        back.objective(i, obj.sense, obj.name, render_terms(obj.body.nonlinear, (), float(obj.body.const[0])))
     if dual_init is not None:
         duals = np.asarray(dual_init, dtype=float)[lay.con_perm]
         rows = np.flatnonzero(duals)
@@ -279,16 +280,6 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, binary: bool, 
         back.column_counts(np.cumsum(counts)[:-1])
     back.entries("J", lay.jacobian)
     back.entries("G", lay.gradients)
-
-
-def _text_headers(key: str, first: int, labels: np.ndarray | None, comments: bool) -> Callable[[slice], tb.Block]:
-    def headers(rows: slice) -> tb.Block:
-        n = rows.stop - rows.start
-        parts = [tb.const_block(key, n), tb.int_block(np.arange(rows.start + first, rows.stop + first))]
-        if comments and labels is not None:
-            parts += [tb.const_block("\t#", n), tb.text_block(labels[rows.start + first: rows.stop + first])]
-        return tb.stack(parts + [tb.const_block("\n", n)], n)
-    return headers
 
 
 def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, comments: bool = False,
@@ -314,12 +305,10 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     try:
         with open(temps[".nl"], "wb") as out:
             out.write(header.encode("ascii"))
-            if binary:
-                back: _Text | _Binary = _Binary(out, lay.var_rank)
-            else:
-                back = _Text(out, lay.var_rank, column_names(model) if comments else None)
-            _write_body(back, model, lay, binary, comments, rows if comments else None,
-                        cols if comments else None, dual_init)
+            text_comments = comments and not binary
+            back = (_Binary(out, lay.var_rank) if binary else
+                    _Text(out, lay.var_rank, column_names(model) if comments else None, rows if comments else None))
+            _write_body(back, model, lay, rows if text_comments else None, cols if text_comments else None, dual_init)
         if names:
             for key, labels in ((".row", rows), (".col", cols)):
                 with open(temps[key], "w", encoding="ascii") as out:

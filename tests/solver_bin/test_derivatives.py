@@ -1,0 +1,67 @@
+"""Ipopt's own derivative checker (derivative_test=second-order) on our generated models, on problems
+with every supported operator (nlgen.coverage_spec) and on AMPL-written corpus files: no errors.
+
+The checker compares the driver's exact gradient, Jacobian and Hessian with finite differences at the
+starting point (after Ipopt has pushed it inside the bounds)."""
+from __future__ import annotations
+
+import pytest
+
+import nlgen
+from conftest import CORPUS, FIXTURES, run
+from problems import PROBLEMS
+
+CHECK = ("derivative_test=second-order", "derivative_test_print_all=no", "max_iter=0", "sb=yes",
+         "print_level=5")
+
+# Corpus files checked (V segments of every kind, all opcodes that occur in the corpus, both formats).
+CORPUS_FILES = ["hs071.nl", "hs114.nl", "hs085.nl", "hs070.nl", "hs091.nl", "s365mod.nl", "weeds.nl",
+                "aircrftb.nl", "minsurf.nl", "hs107.nl", "lakes.nl", "ex6.nl", "modele_opti.nl", "robot.nl",
+                "chebyqad.nl", "cresc4.nl", "bearing.nl", "coshfun.nl", "s332.nl", "yfit.nl", "elec100.nl",
+                "hs099.nl", "lnts50.nl", "ganges.nl", "hanging.nl", "binary/oet2.nl", "binary/ngone.nl",
+                "binary/dittert.nl", "binary/cbratu2d.nl", "binary/bigbank.nl", "binary/steenbrb.nl"]
+
+
+def check(driver, nl):
+    r = run(driver, nl, *CHECK, timeout=300)
+    out = r.stdout
+    assert "Starting derivative checker for second derivatives" in out, out[-2000:]
+    assert "No errors detected by derivative checker." in out, "\n".join(
+        ln for ln in out.splitlines() if ln.lstrip().startswith("*") or "error" in ln.lower())[:3000]
+
+
+@pytest.mark.parametrize("prob", PROBLEMS, ids=[p.name for p in PROBLEMS])
+def test_checker_on_generated_models(driver, prob):
+    check(driver, FIXTURES / f"{prob.name}.nl")
+
+
+@pytest.mark.parametrize("binary", [False, True], ids=["text", "binary"])
+@pytest.mark.parametrize("maximize", [False, True], ids=["min", "max"])
+def test_checker_on_every_operator(driver, tmp_path, binary, maximize):
+    spec = nlgen.coverage_spec(maximize)
+    nl = tmp_path / "cover.nl"
+    nlgen.write(spec, nl, binary=binary)
+    check(driver, nl)
+
+
+@pytest.mark.parametrize("name", CORPUS_FILES)
+def test_checker_on_corpus(driver, name):
+    f = CORPUS / name
+    if not f.exists():
+        pytest.skip("corpus not found")
+    check(driver, f)
+
+
+def test_every_operator_values(driver, tmp_path):
+    """f(x0) and g(x0) of the coverage problem against a plain-Python evaluation (independent of C++)."""
+    from conftest import eval_at_x0
+    for maximize in (False, True):
+        spec = nlgen.coverage_spec(maximize)
+        x = [spec.x0.get(j, 0.0) for j in range(spec.n)]
+        f_ref, g_ref = nlgen.evaluate(spec, x)
+        for binary in (False, True):
+            nl = tmp_path / f"cov{int(maximize)}{int(binary)}.nl"
+            nlgen.write(spec, nl, binary=binary)
+            d = eval_at_x0(driver, nl)
+            assert d["f"] == pytest.approx(f_ref, rel=1e-13)
+            assert d["g"] == pytest.approx(g_ref, rel=1e-13)
