@@ -3,7 +3,7 @@
 #   make sanitize                 -> build-san/nlcheck with AddressSanitizer + UBSan (clang++)
 #   make fuzz                     -> build-fuzz/fuzz_reader (libFuzzer, clang++)
 CXX      ?= g++
-OPT      ?= -O2
+OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
 LDLIBS   ?= -lipopt

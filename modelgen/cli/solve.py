@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser("solve", help="solve a trajectory scenario (bundled name or file)",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", help=f"a bundled scenario ({', '.join(scenario.bundled_names())}) or a .toml/.json file")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: ./modelgen-out/<scenario>)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: results/<scenario>)")
     p.add_argument("--elements", type=int, help="elements per trajectory")
     p.add_argument("--nodes", type=int, help="collocation nodes per element")
     p.add_argument("--eval-points", type=int, help="uniform evaluation points per trajectory")
@@ -78,11 +78,7 @@ def run_pipeline(args: argparse.Namespace) -> dict[str, Any]:
     total = 7 if args.no_plots else 8
     start = time.perf_counter()
     sc = configure(args)
-    out = (args.out or Path("modelgen-out") / sc.name).resolve()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ModelgenError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
+    out = _out_dir(args.out or Path("results") / sc.name)
     d = sc.discretisation
     _stage(1, total, "load", f"{sc.name}: {len(sc.vehicles)} vehicle(s), {len(sc.obstacles)} obstacle(s); "
            f"{d.elements} element(s) x {d.nodes} {d.family.upper()} nodes, {d.eval_points} evaluation points",
@@ -123,31 +119,69 @@ def run_pipeline(args: argparse.Namespace) -> dict[str, Any]:
     x_flat[nlmap.var_perm] = result.x_flat
     trajs = problem.trajectories(prob, lambda v: x_flat[v.start:v.start + v.size].reshape(v.shape))
     times["read"] = (result.times.get("read") or 0.0) + time.perf_counter() - t
+    usable = bool(np.isfinite(x_flat).all())
     finishing = {tr.name: tr.tf for tr in trajs}
-    _stage(6, total, "read", "finishing times " + ", ".join(f"{k} = {v:.3f} s" for k, v in finishing.items()),
-           times["read"])
+    _stage(6, total, "read", ("finishing times " + ", ".join(f"{k} = {v:.3f} s" for k, v in finishing.items()))
+           if usable else "the solver returned no point", times["read"])
 
     t = time.perf_counter()
-    sep = checks.separation(trajs, sc.separation) if sc.separation and len(trajs) > 1 else None
-    inc = checks.obstacle_incursion(trajs, sc.obstacles)
-    rei = checks.reintegration_error(trajs)
+    found = run_checks(sc, trajs) if usable else None
     times["checks"] = time.perf_counter() - t
-    _stage(7, total, "checks", (f"separation ratio {sep['min_ratio']:.4f} (straight), {sep['min_ratio_poly']:.4f} "
-                                f"(polynomial); " if sep else "")
-           + f"obstacle incursion {inc['max_incursion']:.2e} (straight), {inc['max_incursion_poly']:.2e} (polynomial); "
-           f"re-integration error {rei['max_relative_error']:.2e}", times["checks"])
+    _stage(7, total, "checks", _checks_line(found), times["checks"])
 
     figures: dict[str, str] = {}
-    if not args.no_plots:
+    if not args.no_plots and usable:
         from modelgen.report import plots
 
         t = time.perf_counter()
+        sep = found["separation"]
         figures = plots.write_figures(sc, trajs, out, sep["pairs"] if sep else None)
         times["plots"] = time.perf_counter() - t
         _stage(8, total, "plots", ", ".join(Path(p).name for p in figures.values()), times["plots"])
 
-    pipeline = sum(times[k] or 0.0 for k in ("build", "write", "solve", "read"))
-    results = {
+    files = {"nl": str(nlmap.nl_path), "row": str(nlmap.row_path), "col": str(nlmap.col_path),
+             "sol": str(solvers.sol_path_for(Path(nlmap.nl_path))), "log": str(log_path), **figures,
+             "results": str(out / "results.json")}
+    results = _jsonable(_results(sc, prob, result, times, trajs if usable else [], found, options, files))
+    Path(files["results"]).write_text(json.dumps(results, indent=2) + "\n")
+    print(f"results: {files['results']} (total {time.perf_counter() - start:.2f} s)", flush=True)
+    return results
+
+
+def _out_dir(path: Path) -> Path:
+    out = path.resolve()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ModelgenError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
+    return out
+
+
+def run_checks(sc: scenario.Scenario, trajs: list[Any]) -> dict[str, Any]:
+    """The solver-independent checks: separation (several vehicles), obstacle incursion, re-integration."""
+    return {
+        "separation": checks.separation(trajs, sc.separation) if sc.separation and len(trajs) > 1 else None,
+        "incursion": checks.obstacle_incursion(trajs, sc.obstacles),
+        "reintegration": checks.reintegration_error(trajs),
+    }
+
+
+def _checks_line(found: dict[str, Any] | None) -> str:
+    if found is None:
+        return "skipped (no point to check)"
+    sep, inc, rei = found["separation"], found["incursion"], found["reintegration"]
+    text = f"separation ratio {sep['min_ratio']:.4f} (straight), {sep['min_ratio_poly']:.4f} (polynomial); " if sep else ""
+    return (text + f"obstacle incursion {inc['max_incursion']:.2e} (straight), {inc['max_incursion_poly']:.2e} "
+            f"(polynomial); re-integration error {rei['max_relative_error']:.2e}")
+
+
+def _results(sc: scenario.Scenario, prob: problem.Problem, result: Any, times: dict[str, Any], trajs: list[Any],
+             found: dict[str, Any] | None, options: dict[str, Any], files: dict[str, str]) -> dict[str, Any]:
+    """The content of ``results.json`` (times in seconds, the objective in the scenario's time unit)."""
+    found = found or {"separation": None, "incursion": None, "reintegration": None}
+    sep, inc, rei = found["separation"], found["incursion"], found["reintegration"]
+    d = sc.discretisation
+    return {
         "scenario": sc.name,
         "source": sc.source,
         "status": result.status.word,
@@ -157,32 +191,40 @@ def run_pipeline(args: argparse.Namespace) -> dict[str, Any]:
         "objective_scaled": result.objective,
         "iterations": result.iterations,
         "solver_time_s": result.solver_time_s,
-        "pipeline_time_s": pipeline,
+        "pipeline_time_s": sum(times[k] or 0.0 for k in ("build", "write", "solve", "read")),
         "times": times,
-        "finishing_times": finishing,
+        "finishing_times": {tr.name: tr.tf for tr in trajs},
         "durations": {tr.name: tr.T for tr in trajs},
         "min_separation_ratio": None if sep is None else sep["min_ratio"],
         "min_separation_ratio_poly": None if sep is None else sep["min_ratio_poly"],
         "separation": sep,
-        "max_obstacle_incursion": inc["max_incursion"],
-        "max_obstacle_incursion_poly": inc["max_incursion_poly"],
-        "obstacles": inc["obstacles"],
-        "reintegration_error": rei["max_relative_error"],
-        "reintegration": rei["vehicles"],
-        "n_vars": m.n_vars,
-        "n_cons": m.n_cons,
+        "max_obstacle_incursion": None if inc is None else inc["max_incursion"],
+        "max_obstacle_incursion_poly": None if inc is None else inc["max_incursion_poly"],
+        "obstacles": None if inc is None else inc["obstacles"],
+        "reintegration_error": None if rei is None else rei["max_relative_error"],
+        "reintegration": None if rei is None else rei["vehicles"],
+        "trajectories": {tr.name: _trajectory_json(tr) for tr in trajs},
+        "n_vars": prob.model.n_vars,
+        "n_cons": prob.model.n_cons,
+        "n_pair_intervals": prob.n_pair_intervals,
         "discretisation": {"elements": d.elements, "nodes": d.nodes, "eval_points": d.eval_points, "family": d.family},
         "initial": sc.initial,
         "solver": str(result.solver),
         "solver_options": options,
-        "files": {"nl": str(nlmap.nl_path), "row": str(nlmap.row_path), "col": str(nlmap.col_path),
-                  "sol": str(solvers.sol_path_for(Path(nlmap.nl_path))), "log": str(log_path), **figures},
+        "files": files,
     }
-    results_path = out / "results.json"
-    results["files"]["results"] = str(results_path)
-    results_path.write_text(json.dumps(_jsonable(results), indent=2) + "\n")
-    print(f"results: {results_path} (total {time.perf_counter() - start:.2f} s)", flush=True)
-    return results
+
+
+def _trajectory_json(tr: Any) -> dict[str, Any]:
+    """States at the evaluation points and nodes, in user units, for plotting or checking elsewhere."""
+    names = tr.model.state_names
+    return {
+        "t0": tr.t0, "tf": tr.tf,
+        "eval_times": tr.eval_times.tolist(),
+        "eval_states": dict(zip(names, tr.eval_states().tolist())),
+        "node_times": tr.node_times.tolist(),
+        "node_states": dict(zip(names, tr.X.tolist())),
+    }
 
 
 def _jsonable(value: Any) -> Any:

@@ -67,40 +67,50 @@ def nonlinear_columns(body: Affine) -> np.ndarray:
     return np.hstack(cols) if cols else np.zeros((body.size, 0), dtype=np.int64)
 
 
-def _entries(bodies: list[Affine], var_rank: np.ndarray) -> Entries:
-    """Merge linear and nonlinear occurrences per row: duplicates summed, zero linear terms dropped.
+def _family_entries(body: Affine, var_rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-row counts, columns and values of one family's entries, columns sorted within rows.
 
-    Each family's occurrences form a matrix with one row per instance; sorting along rows puts the
-    whole family in (row, column) order, so duplicates are adjacent and merge with ``reduceat``.
+    The family's occurrences form a matrix with one row per instance (linear terms first, then the
+    nonlinear occurrences); it is sorted along rows. Without repeated columns in a row (the usual
+    case) entries are kept in place; otherwise equal neighbours are merged with ``reduceat``.
     """
-    rows, cols, vals, nonlin = [], [], [], []
-    offset = 0
-    for body in bodies:
-        nonlinear = nonlinear_columns(body)
-        matrix = var_rank[np.hstack([body.var, nonlinear])]
-        values = np.hstack([body.coef, np.zeros(nonlinear.shape)])
-        flags = np.hstack([np.zeros(body.var.shape, dtype=bool), np.ones(nonlinear.shape, dtype=bool)])
-        order = np.argsort(matrix, axis=1, kind="stable")
-        rows.append(np.repeat(np.arange(offset, offset + body.size), matrix.shape[1]))
-        cols.append(np.take_along_axis(matrix, order, axis=1).reshape(-1))
-        vals.append(np.take_along_axis(values, order, axis=1).reshape(-1))
-        nonlin.append(np.take_along_axis(flags, order, axis=1).reshape(-1))
-        offset += body.size
-    n_rows = offset
-    if not rows or not sum(len(r) for r in rows):
-        return Entries(np.zeros(n_rows + 1, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    row, col, val, flag = (np.concatenate(a) for a in (rows, cols, vals, nonlin))
-    start = np.ones(len(row), dtype=bool)
+    linear = body.var.shape[1]
+    nonlinear = nonlinear_columns(body)
+    cols = var_rank[np.hstack([body.var, nonlinear]) if nonlinear.shape[1] else body.var]
+    order = np.argsort(cols, axis=1, kind="stable")
+    cols = np.take_along_axis(cols, order, axis=1)
+    is_linear = order < linear
+    vals = (np.where(is_linear, np.take_along_axis(body.coef, np.minimum(order, linear - 1), axis=1), 0.0)
+            if linear else np.zeros(cols.shape))
+    if cols.shape[1] > 1 and (cols[:, 1:] == cols[:, :-1]).any():
+        return _merge_repeats(cols, vals, ~is_linear)
+    keep = (vals != 0) | ~is_linear
+    return keep.sum(axis=1), cols[keep], vals[keep]
+
+
+def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows with repeated columns: coefficients summed, a term kept if nonlinear or non-zero."""
+    size, width = cols.shape
+    row = np.repeat(np.arange(size), width)
+    col, val, flag = cols.reshape(-1), vals.reshape(-1), nonlinear.reshape(-1)
+    start = np.ones(len(col), dtype=bool)
     start[1:] = (row[1:] != row[:-1]) | (col[1:] != col[:-1])
     first = np.flatnonzero(start)
     val = np.add.reduceat(val, first)
-    flag = np.logical_or.reduceat(flag, first)
-    row, col = row[first], col[first]
-    keep = (val != 0) | flag
-    row, col, val = row[keep], col[keep], val[keep]
-    indptr = np.zeros(n_rows + 1, dtype=np.int64)
-    np.cumsum(np.bincount(row, minlength=n_rows), out=indptr[1:])
-    return Entries(indptr, col, val)
+    keep = (val != 0) | np.logical_or.reduceat(flag, first)
+    row, col, val = row[first][keep], col[first][keep], val[keep]
+    return np.bincount(row, minlength=size), col, val
+
+
+def _entries(bodies: list[Affine], var_rank: np.ndarray) -> Entries:
+    """Jacobian (or gradient) rows of ``bodies`` in order: duplicates summed, zero linear terms dropped."""
+    parts = [_family_entries(b, var_rank) for b in bodies if b.size]
+    counts = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
+    indptr = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    if not parts:
+        return Entries(indptr, np.zeros(0, np.int64), np.zeros(0))
+    return Entries(indptr, np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]))
 
 
 def _mark(bodies: list[Affine], n_vars: int) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The figures of scenarios.md, written as PNG files (matplotlib is an optional extra).
 
-- ``trajectories.png``: X–Y paths with evaluation points, obstacles, and the separation zones at
-  each pair's closest approach (Fig. 3a, 4a/c/e);
+- ``trajectories.png``: X–Y paths with evaluation points, obstacles (a moving one at t = 0 with an
+  arrow along its centre's track), and the separation zones at each pair's closest approach
+  (Fig. 3a, 4a/c/e);
 - ``relative_motion.png``: ``r(b) − r(a)`` of every pair on a fine common time grid with the
   exclusion region, which must not be entered (Fig. 4b/d/f);
 - ``x_time.png``: x against time with each timed obstacle's space–time region (Fig. 3b).
@@ -43,17 +44,19 @@ def _unit(scenario: Scenario, trajs: list[Trajectory]) -> tuple[float, str]:
     return (1000.0, "km") if extent > 20_000 else (1.0, "m")
 
 
-def _obstacle_patch(obs: ObstacleSpec, k: float, plt: Any, t: float | None = None) -> Any:
-    centre = (obs.center + obs.velocity * (t or 0.0))[:2] / k
+def _obstacle_patch(obs: ObstacleSpec, k: float, plt: Any) -> Any:
+    """The obstacle's footprint at t = 0 (a moving one also gets its centre's track, drawn separately)."""
+    xy = [obs.axes.index("x"), obs.axes.index("y")]
+    centre = obs.center[xy] / k
     label = obs.name + (f"  (t ∈ [{obs.time[0]:g}, {obs.time[1]:g}] s)" if obs.time else "  (permanent)")
     style = dict(alpha=0.35 if obs.time is None else 0.2, hatch=None if obs.time is None else "//",
                  facecolor="grey", edgecolor="k", label=label)
     if obs.shape == "box":
-        half = obs.size[:2] / k
+        half = obs.size[xy] / k
         return plt.Rectangle(centre - half, *(2 * half), **style)
     if obs.shape in ("disk", "ball"):
         return plt.Circle(centre, obs.size[0] / k, **style)
-    return plt.Polygon((obs.size - obs.center) / k + centre, closed=True, **style)
+    return plt.Polygon((obs.size - obs.center)[:, xy] / k + centre, closed=True, **style)
 
 
 def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
@@ -62,9 +65,17 @@ def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
     plt = _pyplot()
     k, unit = _unit(scenario, trajs)
     fig, ax = plt.subplots(figsize=(7, 6))
+    horizon = (min(tr.t0 for tr in trajs), max(tr.tf for tr in trajs))
     for obs in scenario.obstacles:
         if {"x", "y"} <= set(obs.axes):
             ax.add_patch(_obstacle_patch(obs, k, plt))
+            if np.any(obs.velocity != 0):
+                t = np.array(obs.time or horizon)
+                xy = [obs.axes.index("x"), obs.axes.index("y")]
+                track = (obs.center[xy, None] + obs.velocity[xy, None] * t) / k
+                ax.plot(*track, ls="--", color="grey", lw=0.8)
+                ax.annotate("", xy=track[:, 1], xytext=track.mean(axis=1),
+                            arrowprops=dict(arrowstyle="->", color="grey"))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, tr in enumerate(trajs):
         c = colours[i % len(colours)]

@@ -13,8 +13,7 @@ from typing import Any
 
 import numpy as np
 
-import modelgen as mg
-from modelgen.trajectory.polar import Ball, SpaceTimeSet, box, Polytope
+from modelgen.trajectory.polar import Ball, Polytope, SpaceTimeSet, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
 from modelgen.trajectory.transcription import Scaling, VehicleNLP
 

@@ -53,56 +53,71 @@ def potential_field(scenario: Scenario, grid: Grid, steps_per_unit: int = 40,
 
     Each vehicle moves at its nominal speed down an attractive potential to its goal plus repulsive
     potentials of the other vehicles (within ``influence`` separation distances) and of every
-    obstacle active at that time; the history is then resampled onto the nodes.
+    obstacle active at that time; each history is then resampled onto the nodes.
     """
     specs = scenario.vehicles
     starts, goals = zip(*(_endpoints(v) for v in specs))
     speeds = np.array([v.model.speed(v.params) for v in specs])
     straight = np.array([np.linalg.norm(g - s) for s, g in zip(starts, goals)])
     dt = float(np.min(straight / speeds)) / steps_per_unit
-    horizon = np.array([v.duration[1] for v in specs]) + np.array([v.start_time for v in specs])
-    sep = scenario.separation.distance if scenario.separation else 0.0
-    dim = len(starts[0])
+    horizon = max(v.start_time + v.duration[1] for v in specs)
+    field = _Field(scenario, influence, gain)
     r = [s.astype(float).copy() for s in starts]
     history: list[list[tuple[float, np.ndarray]]] = [[(v.start_time, s.copy())] for v, s in zip(specs, starts)]
-    arrived = [None] * len(specs)
+    arrived: list[float | None] = [None] * len(specs)
     t = 0.0
-    while any(a is None for a in arrived) and t < horizon.max():
+    while any(a is None for a in arrived) and t < horizon:
         t += dt
-        moves = []
-        for i, v in enumerate(specs):
-            if arrived[i] is not None or t < v.start_time:
-                moves.append(np.zeros(dim))
+        active = [arrived[j] is None and t >= specs[j].start_time for j in range(len(specs))]
+        moves = [field.step(i, r, goals[i], active, t, speeds[i] * dt) if active[i] else np.zeros_like(r[i])
+                 for i in range(len(specs))]
+        for i, move in enumerate(moves):
+            if not active[i]:
                 continue
-            to_goal = goals[i] - r[i]
-            dist = float(np.linalg.norm(to_goal))
-            push = to_goal / max(dist, 1e-12)
-            for j in range(len(specs)):
-                if j != i and arrived[j] is None and t >= specs[j].start_time and sep > 0:
-                    push = push + gain * _repulsion(r[i] - r[j], sep, influence)
-            for obs in scenario.obstacles:
-                push = push + gain * _obstacle_repulsion(obs, r[i], v.model.position, t, influence, sep)
-            step = speeds[i] * dt
-            if dist <= step:
-                moves.append(to_goal)
+            r[i] = r[i] + move
+            history[i].append((t, r[i].copy()))
+            if np.allclose(r[i], goals[i]):
                 arrived[i] = t
-            else:
-                moves.append(step * push / max(float(np.linalg.norm(push)), 1e-12))
-        for i in range(len(specs)):
-            r[i] = r[i] + moves[i]
-            if t >= specs[i].start_time and (arrived[i] is None or arrived[i] == t):
-                history[i].append((t, r[i].copy()))
-    guesses = []
-    for i, v in enumerate(specs):
-        times = np.array([h[0] for h in history[i]])
-        pts = np.array([h[1] for h in history[i]]).T
-        if arrived[i] is None:
-            pts = np.column_stack([pts, goals[i]])
-            times = np.append(times, times[-1] + np.linalg.norm(goals[i] - pts[:, -2]) / speeds[i])
-        T = float(np.clip(times[-1] - v.start_time, *v.duration))
-        s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
-        guesses.append(from_positions(v, grid, T, s, pts))
-    return guesses
+    return [_resample(v, grid, history[i], goals[i], speeds[i]) for i, v in enumerate(specs)]
+
+
+class _Field:
+    """The potential of one scenario: attraction to a goal, repulsion from vehicles and obstacles."""
+
+    def __init__(self, scenario: Scenario, influence: float, gain: float):
+        self.scenario = scenario
+        self.sep = scenario.separation.distance if scenario.separation else 0.0
+        self.influence, self.gain = influence, gain
+
+    def step(self, i: int, r: list[np.ndarray], goal: np.ndarray, active: list[bool], t: float,
+             length: float) -> np.ndarray:
+        """Vehicle ``i``'s move of ``length`` along the negative gradient (straight to the goal when close)."""
+        to_goal = goal - r[i]
+        dist = float(np.linalg.norm(to_goal))
+        if dist <= length:
+            return to_goal
+        push = to_goal / dist
+        if self.sep > 0:
+            for j, other in enumerate(r):
+                if j != i and active[j]:
+                    push = push + self.gain * _repulsion(r[i] - other, self.sep, self.influence)
+        positions = self.scenario.vehicles[i].model.position
+        for obs in self.scenario.obstacles:
+            push = push + self.gain * _obstacle_repulsion(obs, r[i], positions, t, self.influence, self.sep)
+        return length * push / max(float(np.linalg.norm(push)), 1e-12)
+
+
+def _resample(spec: VehicleSpec, grid: Grid, history: list[tuple[float, np.ndarray]], goal: np.ndarray,
+              speed: float) -> Trajectory:
+    """A guess from a simulated history (completed by a straight leg if the goal was not reached)."""
+    times = np.array([h[0] for h in history])
+    pts = np.array([h[1] for h in history]).T
+    if not np.allclose(pts[:, -1], goal):
+        times = np.append(times, times[-1] + np.linalg.norm(goal - pts[:, -1]) / speed)
+        pts = np.column_stack([pts, goal])
+    T = float(np.clip(times[-1] - spec.start_time, *spec.duration))
+    s = (times - times[0]) / max(times[-1] - times[0], 1e-12)
+    return from_positions(spec, grid, T, s, pts)
 
 
 def _repulsion(d: np.ndarray, sep: float, influence: float) -> np.ndarray:

@@ -46,7 +46,7 @@ def build(scenario: Scenario, disc: Discretisation | None = None) -> Problem:
     disc = disc or scenario.discretisation
     grid = make_grid(disc.elements, disc.nodes, disc.eval_points, disc.family)
     scaling = Scaling(scenario.length, scenario.time)
-    m = mg.Model(scenario.name.replace("-", "_"))
+    m = mg.Model(scenario.name)
     specs = scenario.vehicles
     T = m.var("T", shape=len(specs), lb=[v.duration[0] / scaling.time for v in specs],
               ub=[v.duration[1] / scaling.time for v in specs])

@@ -7,6 +7,7 @@ addressed by their file's stem (``table1_case1``). The schema is documented in
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -22,6 +23,9 @@ from modelgen.trajectory.vehicles import MODELS, VehicleModel
 OBSTACLE_SHAPES = ("box", "disk", "ball", "polygon")
 ZONE_SHAPES = ("disk", "box")
 INITIAL_METHODS = ("straight", "potential")
+
+
+NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 class ScenarioError(ModelgenError):
@@ -162,6 +166,12 @@ class _Reader:
             raise self.fail(_join(where, key), f"must be {want}, got {value!r}")
         return np.asarray(value, dtype=float)
 
+    def name(self, raw: dict, where: str, default: str) -> str:
+        value = raw.get("name", default)
+        if not isinstance(value, str) or not NAME.match(value):
+            raise self.fail(_join(where, "name"), f"must be letters, digits and '_' (it names model variables), got {value!r}")
+        return value
+
     def unknown(self, raw: dict, allowed: set[str], where: str) -> None:
         extra = sorted(set(raw) - allowed)
         if extra:
@@ -190,7 +200,7 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
     obstacles_raw = raw.get("obstacles", [])
     if not isinstance(obstacles_raw, list):
         raise r.fail("obstacles", "must be an array of tables ([[obstacles]])")
-    obstacles = tuple(_obstacle(r, o, f"obstacles[{i}]", positions) for i, o in enumerate(obstacles_raw))
+    obstacles = tuple(_obstacle(r, o, f"obstacles[{i}]", positions, i) for i, o in enumerate(obstacles_raw))
     separation = _separation(r, raw, positions) if "separation" in raw else None
     if separation is None and len(vehicles) > 1:
         raise r.fail("separation", "missing table: several vehicles need a separation zone")
@@ -205,7 +215,7 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
     if not isinstance(desc, str):
         raise r.fail("description", "must be a string")
     return Scenario(
-        name=str(raw.get("name", stem)), description=desc, source=source,
+        name=r.name(raw, "", re.sub(r"\W", "_", stem)), description=desc, source=source,
         length=r.number(scaling, "length", "scaling", 1.0, positive=True),
         time=r.number(scaling, "time", "scaling", 1.0, positive=True),
         discretisation=_discretisation(r, r.table(raw, "discretisation", "")),
@@ -255,7 +265,7 @@ def _vehicle(r: _Reader, raw: Any, w: str, index: int) -> VehicleSpec:
     if not 0 < duration[0] < duration[1]:
         raise r.fail(f"{w}.duration", f"must be [lo, hi] with 0 < lo < hi, got {duration.tolist()}")
     return VehicleSpec(
-        name=str(raw.get("name", f"a{index + 1}")), model=model,
+        name=r.name(raw, w, f"a{index + 1}"), model=model,
         params=model.merged_params({k: float(v) for k, v in params.items()}),
         start={k: float(v) for k, v in start.items()}, goal={k: float(v) for k, v in goal.items()},
         start_time=r.number(raw, "start_time", w, 0.0), duration=(float(duration[0]), float(duration[1])),
@@ -271,7 +281,7 @@ def _axes(r: _Reader, raw: dict, w: str, positions: set[str], default: list[str]
     return tuple(axes)
 
 
-def _obstacle(r: _Reader, raw: Any, w: str, positions: set[str]) -> ObstacleSpec:
+def _obstacle(r: _Reader, raw: Any, w: str, positions: set[str], index: int) -> ObstacleSpec:
     if not isinstance(raw, dict):
         raise r.fail(w, "must be a table")
     r.unknown(raw, {"name", "shape", "axes", "center", "half_widths", "radius", "vertices", "time",
@@ -302,7 +312,7 @@ def _obstacle(r: _Reader, raw: Any, w: str, positions: set[str]) -> ObstacleSpec
             raise r.fail(f"{w}.time", f"must be [start, end] with start < end, got {t.tolist()}")
         window = (float(t[0]), float(t[1]))
     return ObstacleSpec(
-        name=str(raw.get("name", w)), shape=shape, axes=axes, center=center, size=size, time=window,
+        name=r.name(raw, w, f"o{index + 1}"), shape=shape, axes=axes, center=center, size=size, time=window,
         velocity=r.vector(raw, "velocity", w, dim, default=[0.0] * dim),
     )
 

@@ -18,6 +18,11 @@ Evaluator::Evaluator(const Problem& p, int objno) : n_(p.n), m_(p.m), objno_(obj
   build(p);
   x_.assign(n_, 0.0);
   adj_.assign(maxlen_ + 1, 0.0);
+  size_t vec = 0;
+  for (const Term& t : terms_)
+    if (static_cast<size_t>(t.len) * t.nv <= kVecLimit) vec = std::max(vec, static_cast<size_t>(t.len) * t.nv);
+  vtan_.assign(vec + 1, 0.0);
+  vsadj_.assign(vec + 1, 0.0);
   tan_.assign(maxlen_ + 1, 0.0);
   sadj_.assign(maxlen_ + 1, 0.0);
 }
@@ -233,6 +238,43 @@ void Evaluator::compile_term(const Problem& p, int fn, int root, double w) {
     emit(t);
     ++len;
   }
+  // Dead-node elimination: constants folded into affine nodes and operands of folded
+  // operations stay behind on the tape; keep only what the root needs.
+  {
+    std::vector<char> live(len, 0);
+    live[len - 1] = 1;
+    for (int i = len - 1; i >= 0; --i) {
+      if (!live[i]) continue;
+      const TNode& q = nodes_[term_start_ + i];
+      if (q.op == T_AFF) {
+        for (int k = 0; k < q.b; ++k) live[aff_kid_[q.a + k]] = 1;
+      } else if (q.op != T_VAR && q.op != T_CONST) {
+        live[q.a] = 1;
+        if (is_binary(q.op)) live[q.b] = 1;
+      }
+    }
+    std::vector<int> newidx(len, -1);
+    int w2 = 0;
+    for (int i = 0; i < len; ++i) {
+      if (!live[i]) continue;
+      TNode q = nodes_[term_start_ + i];
+      if (q.op == T_AFF) {
+        for (int k = 0; k < q.b; ++k) aff_kid_[q.a + k] = newidx[aff_kid_[q.a + k]];
+      } else if (q.op != T_VAR && q.op != T_CONST) {
+        q.a = newidx[q.a];
+        if (is_binary(q.op)) q.b = newidx[q.b];
+      }
+      newidx[i] = w2;
+      nodes_[term_start_ + w2] = q;
+      ++w2;
+    }
+    nodes_.resize(term_start_ + w2);
+    len = w2;
+    std::vector<std::pair<int, int>> kept;
+    for (auto& pr : term_vars_)
+      if (live[pr.second]) kept.push_back({pr.first, newidx[pr.second]});
+    term_vars_.swap(kept);
+  }
   const TNode& r = nodes_.back();
   if (r.op == T_CONST) {   // the whole term is a constant
     Func& F = fn < 0 ? obj_ : cons_[fn];
@@ -248,9 +290,10 @@ void Evaluator::compile_term(const Problem& p, int fn, int root, double w) {
   std::sort(term_vars_.begin(), term_vars_.end());
   t.vstart = static_cast<int>(tvar_slot_.size());
   t.nv = static_cast<int>(term_vars_.size());
-  for (auto& pr : term_vars_) {
-    tvar_glob_.push_back(pr.first);
-    tvar_slot_.push_back(pr.second);
+  for (size_t q = 0; q < term_vars_.size(); ++q) {
+    tvar_glob_.push_back(term_vars_[q].first);
+    tvar_slot_.push_back(term_vars_[q].second);
+    nodes_[term_start_ + term_vars_[q].second].b = static_cast<int32_t>(q);   // direction of a T_VAR
   }
   t.hstart = 0;
   t.nonlinear = false;
@@ -277,9 +320,12 @@ void Evaluator::build(const Problem& p) {
   std::vector<double> lin(n_, 0.0);
   std::vector<int> lin_stamp(n_, -2), touched;  // stamp = function id (-1 objective)
   // Splits function fn (root node) into constant, linear and nonlinear terms.
+  std::vector<int> dv_split_tag(p.nv(), 0);
+  int split_tag = 0;
   auto split = [&](int fn, int root) {
     Func& F = fn < 0 ? obj_ : cons_[fn];
     F.t0 = static_cast<int>(terms_.size());
+    ++split_tag;
     std::vector<std::pair<int, double>> st;
     st.push_back({root, 1.0});
     while (!st.empty()) {
@@ -301,7 +347,13 @@ void Evaluator::build(const Problem& p) {
             }
             lin[e.idx] += w;
           } else {
-            const DefVar& d = p.defvars[e.idx - p.n];
+            // A defined variable's affine top is merged into the function once; a second
+            // occurrence becomes a term of its own (expanding every occurrence could take
+            // exponential time on chains such as V1 = V0 + V0, V2 = V1 + V1, ...).
+            int dvi = e.idx - p.n;
+            if (dv_split_tag[dvi] == split_tag) break;
+            dv_split_tag[dvi] = split_tag;
+            const DefVar& d = p.defvars[dvi];
             for (const LinTerm& lt : d.lin) {
               if (lin_stamp[lt.var] != fn) {
                 lin_stamp[lt.var] = fn;
@@ -638,6 +690,84 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
     const int* slots = tvar_slot_.data() + T.vstart;
     const int* hp = hpos_.data() + T.hstart;
     const int L = T.len;
+    const int K = T.nv;
+    if (static_cast<size_t>(L) * K <= kVecLimit) {
+      // Vector mode: all K tangent directions in one forward and one reverse sweep.
+      double* tv = vtan_.data();
+      double* sv = vsadj_.data();
+      std::fill(tv, tv + static_cast<size_t>(L) * K, 0.0);
+      std::fill(sv, sv + static_cast<size_t>(L) * K, 0.0);
+      for (int i = 0; i < L; ++i) {
+        const TNode& q = nd[i];
+        double* ti = tv + static_cast<size_t>(i) * K;
+        switch (q.op) {
+          case T_VAR: ti[q.b] = 1.0; break;
+          case T_CONST: break;
+          case T_AFF: {
+            const int32_t* k = aff_kid_.data() + q.a;
+            const double* w = aff_w_.data() + q.a;
+            for (int jj = 0; jj < q.b; ++jj) {
+              const double* tk = tv + static_cast<size_t>(k[jj]) * K;
+              const double wj = w[jj];
+              for (int d = 0; d < K; ++d) ti[d] += wj * tk[d];
+            }
+            break;
+          }
+          default: {
+            const double* ta = tv + static_cast<size_t>(q.a) * K;
+            const double da = r[i].d1a;
+            if (is_binary(q.op)) {
+              const double* tb = tv + static_cast<size_t>(q.b) * K;
+              const double db = r[i].d1b;
+              for (int d = 0; d < K; ++d) ti[d] = da * ta[d] + db * tb[d];
+            } else {
+              for (int d = 0; d < K; ++d) ti[d] = da * ta[d];
+            }
+            break;
+          }
+        }
+      }
+      for (int i = L - 1; i >= 0; --i) {
+        const TNode& q = nd[i];
+        const double* si = sv + static_cast<size_t>(i) * K;
+        switch (q.op) {
+          case T_VAR: case T_CONST: break;
+          case T_AFF: {
+            const int32_t* k = aff_kid_.data() + q.a;
+            const double* w = aff_w_.data() + q.a;
+            for (int jj = 0; jj < q.b; ++jj) {
+              double* sk = sv + static_cast<size_t>(k[jj]) * K;
+              const double wj = w[jj];
+              for (int d = 0; d < K; ++d) sk[d] += wj * si[d];
+            }
+            break;
+          }
+          default: {
+            const NV& o = r[i];
+            const double ai = adj[i];
+            double* sa_ = sv + static_cast<size_t>(q.a) * K;
+            const double* ta = tv + static_cast<size_t>(q.a) * K;
+            if (is_binary(q.op)) {
+              double* sb_ = sv + static_cast<size_t>(q.b) * K;
+              const double* tb = tv + static_cast<size_t>(q.b) * K;
+              const double aaa = ai * o.d2aa, aab = ai * o.d2ab, abb = ai * o.d2bb;
+              for (int d = 0; d < K; ++d) {
+                const double x = ta[d], y = tb[d], sd = si[d];
+                sa_[d] += sd * o.d1a + aaa * x + aab * y;
+                sb_[d] += sd * o.d1b + aab * x + abb * y;
+              }
+            } else {
+              const double aaa = ai * o.d2aa;
+              for (int d = 0; d < K; ++d) sa_[d] += si[d] * o.d1a + aaa * ta[d];
+            }
+            break;
+          }
+        }
+      }
+      for (int j = 0; j < K; ++j)
+        for (int l = j; l < K; ++l) v[*hp++] += sv[static_cast<size_t>(slots[l]) * K + j];
+      continue;
+    }
     for (int j = 0; j < T.nv; ++j) {
       const int s0 = slots[j];
       // tangent sweep in direction e_j (nodes before s0 cannot depend on it)

@@ -108,6 +108,8 @@ class Evaluator {
   std::vector<double> x_;
   uint64_t xver_ = 0, obj_ver_ = ~0ull, con_ver_ = ~0ull;
   std::vector<double> adj_, tan_, sadj_;
+  static constexpr size_t kVecLimit = 1u << 18;   // nodes x directions for the vector-mode Hessian
+  std::vector<double> vtan_, vsadj_;
 
   // compile scratch
   std::vector<int> var_memo_, dv_memo_;

@@ -166,6 +166,9 @@ int main(int argc, char** argv) {
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "ipopt: %s: out of memory while reading\n", nlpath.c_str());
     return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ipopt: %s: %s\n", nlpath.c_str(), e.what());
+    return 2;
   }
   double t_read = now() - t0;
 
@@ -277,7 +280,7 @@ int main(int argc, char** argv) {
   sd.duals.resize(P.m);
   for (int i = 0; i < P.m; ++i) sd.duals[i] = -sign * res.lambda[i];   // AMPL sign convention
   sd.primals = res.x;
-  sd.objno = objno + 1;
+  sd.objno = objno >= 0 ? objno : 0;   // 0-based objective index, as ASL writes it
   sd.solve_result_num = code;
   bool ok = P.binary ? write_sol_binary(solpath, sd) : write_sol_text(solpath, sd);
   if (!ok) {

@@ -17,6 +17,8 @@
 #include <limits>
 #include <sstream>
 
+#include <sys/stat.h>
+
 namespace nlsolve {
 
 const char* opcode_name(int op) {
@@ -91,6 +93,23 @@ const char* opcode_name(int op) {
 }
 
 namespace {
+
+// Printable form of file text for messages: at most 40 characters, other bytes as \xNN.
+std::string printable(const char* b, const char* e) {
+  std::string out;
+  for (const char* p = b; p < e && out.size() < 40; ++p) {
+    unsigned char c = static_cast<unsigned char>(*p);
+    if (c >= 32 && c < 127) {
+      out += static_cast<char>(c);
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    }
+  }
+  if (e - b > 40) out += "...";
+  return out;
+}
 
 // Arity of a supported opcode: 1, 2, or -1 for n-ary (count follows); 0 = not supported.
 int supported_arity(int op) {
@@ -246,7 +265,7 @@ class Reader {
     buf[len] = 0;
     char* end = nullptr;
     double d = strtod(buf, &end);
-    if (end != buf + len) fail(std::string("bad number '") + buf + "'");
+    if (end != buf + len) fail("bad number '" + printable(buf, buf + len) + "'");
     if (std::isnan(d)) fail("NaN in the file");
     cur_ = s;
     return d;
@@ -254,7 +273,7 @@ class Reader {
   void end_rec() {
     if (binary_) return;
     skip_blanks();
-    if (cur_ < eol_) fail("unexpected text '" + std::string(cur_, eol_) + "'");
+    if (cur_ < eol_) fail("unexpected text '" + printable(cur_, eol_) + "'");
   }
   // A count that must fit in what is left of the file (each item takes at least one byte).
   long get_count(const char* what, long max_allowed) {
@@ -723,7 +742,7 @@ class Reader {
             pos_ += len;
           } else {
             skip_blanks();
-            sname.assign(cur_, eol_);
+            sname = printable(cur_, eol_);
             cur_ = eol_;
           }
           if (kind < 0 || kind > 15) fail("bad suffix kind");
@@ -785,10 +804,17 @@ Problem read_nl_buffer(const std::string& name, const char* data, size_t size) {
 }
 
 Problem read_nl_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
+  struct stat sb;
+  if (stat(path.c_str(), &sb) != 0) throw NlError(path + ": cannot open file: " + std::strerror(errno));
+  if (!S_ISREG(sb.st_mode)) throw NlError(path + ": not a regular file");
+  FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw NlError(path + ": cannot open file: " + std::strerror(errno));
-  std::string data((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (f.bad()) throw NlError(path + ": read error");
+  std::string data;
+  data.resize(static_cast<size_t>(sb.st_size));
+  size_t got = data.empty() ? 0 : std::fread(&data[0], 1, data.size(), f);
+  bool err = std::ferror(f);
+  std::fclose(f);
+  if (err || got != data.size()) throw NlError(path + ": read error");
   return read_nl_buffer(path, data.data(), data.size());
 }
 

@@ -13,7 +13,7 @@ struct SolData {
   int ncon = 0, nvar = 0;
   std::vector<double> duals;      // AMPL sign convention, length ncon (or empty)
   std::vector<double> primals;    // length nvar (or empty)
-  int objno = 0;                  // 1-based objective used, 0 for none
+  int objno = 0;                  // 0-based index of the objective used (0 when there is none)
   int solve_result_num = 0;
 };
 

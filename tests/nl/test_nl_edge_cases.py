@@ -171,3 +171,18 @@ def test_folding_leaves_no_trivial_operators(tmp_path):
     m.subject_to("c", e >= 1)
     _, p = _roundtrip(m, tmp_path)
     assert p.header["nlc"] == 0 and p.header["nlo"] == 0
+
+
+def test_repeated_variables_in_a_row_are_merged(tmp_path):
+    m = mg.Model("repeats")
+    x = m.var("x", 3)
+    i, j = np.array([0, 1, 2]), np.array([0, 2, 1])
+    m.minimize(mg.sum(x ** 2))
+    m.subject_to("diff", 2 * x[i] - 2 * x[j] + x[0] >= 0)
+    m.subject_to("mixed", x[i] * x[j] + x[i] - x[j] <= 4)
+    _, p = _roundtrip(m, tmp_path)
+    rows = dict(zip(["mixed[0]", "mixed[1]", "mixed[2]", "diff[0]", "diff[1]", "diff[2]"], p.jacobian))
+    assert rows["diff[0]"] == {0: 1.0}
+    assert rows["diff[1]"] == {0: 1.0, 1: 2.0, 2: -2.0}
+    assert rows["mixed[0]"] == {0: 0.0}
+    assert rows["mixed[1]"] == {1: 1.0, 2: -1.0}

@@ -115,7 +115,7 @@ def run(driver: Path, nl, *args, env=None, timeout=300, cwd=None) -> subprocess.
     e.pop("ipopt_options", None)
     if env:
         e.update(env)
-    return subprocess.run([str(driver), str(nl), *args], capture_output=True, text=True, timeout=timeout,
+    return subprocess.run([str(driver), str(nl), *args], capture_output=True, text=True, timeout=timeout, errors="replace",
                           env=e, cwd=cwd)
 
 

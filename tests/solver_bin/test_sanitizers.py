@@ -1,0 +1,63 @@
+"""The reader and evaluator built with AddressSanitizer + UndefinedBehaviorSanitizer (clang) run on every
+fixture, every corpus file and every malformed input; and a short libFuzzer run (solver_bin/fuzz/run.sh,
+whose default is 120 s; 20 s here)."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import pytest
+
+from conftest import CORPUS, FIXTURES, SOLVER_DIR
+from malformed import cases
+
+SAN_MARKERS = ("AddressSanitizer", "runtime error:", "LeakSanitizer", "UndefinedBehaviorSanitizer")
+
+
+@pytest.fixture(scope="module")
+def san_nlcheck(driver):
+    r = subprocess.run(["bash", str(SOLVER_DIR / "setup.sh"), "--with-clang"], capture_output=True, text=True,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr
+    if shutil.which("clang++") is None:
+        pytest.skip("clang++ not available")
+    r = subprocess.run(["make", "-s", "-C", str(SOLVER_DIR), "sanitize"], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return SOLVER_DIR / "build-san" / "nlcheck"
+
+
+def run_batch(exe, files):
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    r = subprocess.run([str(exe), *map(str, files)], capture_output=True, text=True, timeout=600, env=env,
+                       errors="replace")
+    assert r.returncode in (0, 2), f"status {r.returncode}: {r.stderr[-3000:]}"
+    for m in SAN_MARKERS:
+        assert m not in r.stderr, r.stderr[-3000:]
+    return r
+
+
+def test_sanitized_reader_on_fixtures_and_corpus(san_nlcheck):
+    files = sorted(FIXTURES.glob("*.nl"))
+    if CORPUS.is_dir():
+        files += sorted(CORPUS.glob("*.nl")) + sorted((CORPUS / "binary").glob("*.nl")) + sorted((CORPUS / "extra").glob("*.nl"))
+    r = run_batch(san_nlcheck, files)
+    assert r.stdout.count('"file"') >= len(files) - 1   # only extra/small14 (non-smooth) is refused
+
+
+def test_sanitized_reader_on_malformed_inputs(san_nlcheck, tmp_path):
+    paths = []
+    for k, c in enumerate(cases()):
+        p = tmp_path / f"bad{k:04d}.nl"
+        p.write_bytes(c.data)
+        paths.append(p)
+    for i in range(0, len(paths), 200):
+        run_batch(san_nlcheck, paths[i:i + 200])
+
+
+def test_libfuzzer_short_run(san_nlcheck):
+    before = set((SOLVER_DIR / "fuzz").glob("crash-*"))
+    r = subprocess.run(["bash", str(SOLVER_DIR / "fuzz" / "run.sh"), "20"], capture_output=True, text=True,
+                       timeout=300, errors="replace")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "Done" in r.stdout or "Done" in r.stderr
+    assert set((SOLVER_DIR / "fuzz").glob("crash-*")) == before

@@ -1,0 +1,139 @@
+"""The assembled NLP: sizes, the T/2 dynamics factor, pruning, duals and user-added vehicle models."""
+import numpy as np
+import pytest
+
+import modelgen as mg
+from modelgen.trajectory import avoidance, initial, problem
+from modelgen.trajectory import scenario as sc
+from modelgen.trajectory.solution import Trajectory
+from modelgen.trajectory.vehicles import Quantity, VehicleModel, register_model
+
+
+def _two_vehicles(**sep):
+    return sc.parse({
+        "separation": {"distance": 10.0, **sep},
+        "vehicles": [
+            {"model": "planar", "start": {"x": 0, "y": 0, "vx": 10, "vy": 0}, "goal": {"x": 100, "y": 0}, "duration": [5, 30]},
+            {"model": "planar", "start": {"x": 50, "y": -50, "vx": 0, "vy": 10}, "goal": {"x": 50, "y": 50}, "duration": [5, 30]},
+        ],
+        "scaling": {"length": 10.0},
+    }, "test", "two")
+
+
+def test_sizes_follow_the_formulation():
+    s = sc.load("table1_case1")
+    prob = problem.build(s)
+    g = prob.grid
+    na, nx, nu, ne = 2, 4, 2, g.ne
+    pairs = (ne - 1) ** 2
+    n_vars = na * (nx * g.n_nodes + nu * g.n_colloc) + na + pairs * 3
+    assert prob.model.n_vars == n_vars
+    # dynamics, 2 path constraints at nodes and at eval points, vx/vy bounds at eval points,
+    # per pair: disk polar rows + 4 corners per interval pair
+    n_cons = na * (nx * g.n_colloc + 2 * (g.n_colloc + ne) + 2 * ne) + pairs * (1 + 4)
+    assert prob.model.n_cons == n_cons
+    assert prob.n_pair_intervals == pairs
+
+
+def test_dynamics_use_half_the_duration(tmp_path):
+    """An exact constant-acceleration trajectory satisfies every dynamics row of the written .nl.
+
+    The rows hold ``D x = (Δs/2)·T·f``; with the paper's printed ``2/T`` they would not.
+    """
+    s = _two_vehicles()
+    prob = problem.build(s)
+    T = 12.0
+    guesses = []
+    for v in s.vehicles:
+        t = prob.grid.node_s * T
+        a = np.array([0.4, -0.3])
+        p0 = np.array([v.start["x"], v.start["y"]])
+        v0 = np.array([v.start["vx"], v.start["vy"]])
+        X = np.vstack([p0[:, None] + v0[:, None] * t + 0.5 * a[:, None] * t**2, v0[:, None] + a[:, None] * t])
+        U = np.repeat(a[:, None], prob.grid.n_colloc, axis=1)
+        guesses.append(Trajectory(v.name, v.model, v.params, prob.grid, 0.0, T, X, U))
+    problem.initialise(prob, guesses)
+    for veh, g in zip(prob.vehicles, guesses):  # the goal was fixed elsewhere: keep the exact states
+        veh.X.lb[:] = -np.inf
+        veh.X.ub[:] = np.inf
+        veh.X.init = g.X / veh.x_scale[:, None]
+    nlmap = mg.write_nl(prob.model, tmp_path / "exact")
+    read = mg.read_nl(nlmap.nl_path)
+    x0 = read.x0
+    body = mg.evaluate_constraints(read, x0)
+    flat = np.empty(prob.model.n_cons)
+    flat[nlmap.con_perm] = body
+    for name, fam in prob.model.constraints.items():
+        if name.startswith("dyn_"):
+            np.testing.assert_allclose(flat[fam.start:fam.start + fam.size], 0.0, atol=1e-9, err_msg=name)
+
+
+def test_pruning_drops_only_pairs_that_can_never_overlap():
+    ne = 9
+    wa = (0.0, 10.0, 12.0, 1e-6)
+    wb = (6.0, 5.0, 6.0, 1e-6)
+    full = avoidance.interval_pairs(ne, ne, wa, wb, prune=False)
+    kept = avoidance.interval_pairs(ne, ne, wa, wb, prune=True)
+    assert 0 < len(kept) < len(full)
+    kept_set = {tuple(p) for p in kept}
+    s = np.linspace(0, 1, ne)
+    rng = np.random.default_rng(3)
+    for k, j in full:
+        if (k, j) in kept_set:
+            continue
+        for _ in range(50):  # any admissible durations: the time intervals stay apart
+            Ta, Tb = rng.uniform(*wa[1:3]), rng.uniform(*wb[1:3])
+            a_lo, a_hi = wa[0] + s[k] * Ta, wa[0] + s[k + 1] * Ta
+            b_lo, b_hi = wb[0] + s[j] * Tb, wb[0] + s[j + 1] * Tb
+            assert a_hi < b_lo or b_hi < a_lo
+
+
+def test_initial_duals_lie_in_the_polar_set():
+    s = sc.load("table1_case2")
+    prob = problem.build(s)
+    problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
+    for y, _ in prob.pair_duals.values():
+        assert np.all(prob.zone.cset.polar_value(y.init) <= 1 + 1e-9)
+        assert np.any(y.init != 0)
+
+
+def test_obstacle_duals_from_a_separated_guess_satisfy_the_constraints():
+    s = sc.load("fig3_obstacles")
+    prob = problem.build(s)
+    problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
+    for (a, o), (y, _) in prob.obstacle_duals.items():
+        assert np.all(prob.obstacles[o].cset.polar_value(y.init) <= 1 + 1e-9)
+
+
+def test_a_user_model_needs_no_other_change():
+    def dynamics(x, u, p):
+        return [u[0], u[1]]
+
+    register_model(VehicleModel(
+        name="test_single_integrator", description="velocity-controlled point",
+        states=(Quantity("x", "m", (1, 0)), Quantity("y", "m", (1, 0))),
+        controls=(Quantity("vx", "m/s", (1, -1)), Quantity("vy", "m/s", (1, -1))),
+        position=("x", "y"), params={"vmax": 2.0}, dynamics=dynamics,
+        bounds=lambda p: {"vx": (-p["vmax"], p["vmax"]), "vy": (-p["vmax"], p["vmax"])},
+        from_path=lambda t, r, p: (r, np.gradient(r, t, axis=1)), speed=lambda p: p["vmax"],
+    ))
+    s = sc.parse({"vehicles": [{"model": "test_single_integrator", "start": {"x": 0, "y": 0},
+                                "goal": {"x": 10, "y": 4}, "duration": [1, 50]}]}, "user", "user")
+    prob = problem.build(s)
+    problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
+    assert "dyn_a1_x" in prob.model.constraints
+
+
+def test_potential_field_guess_reaches_every_goal():
+    s = sc.load("table1_case2")
+    prob = problem.build(s)
+    guesses = initial.potential_field(s, prob.grid)
+    for g, v in zip(guesses, s.vehicles):
+        np.testing.assert_allclose(g.X[:2, -1], [v.goal["x"], v.goal["y"]], atol=1e-9)
+        assert v.duration[0] <= g.T <= v.duration[1]
+
+
+@pytest.mark.parametrize("shape", ["disk", "box"])
+def test_zone_shapes_build(shape):
+    prob = problem.build(_two_vehicles(shape=shape))
+    assert any(n.startswith("pair_a1_a2_polar") for n in prob.model.constraints)
