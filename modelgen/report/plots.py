@@ -90,6 +90,8 @@ def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
         half = scenario.separation.distance / 2 / k
         names = [tr.name for tr in trajs]
         for pair, entry in closest.items():
+            if entry["time_of_min"] is None:
+                continue  # the two never exist at the same time
             a, b = pair.split("-")
             for n in (a, b):
                 tr = trajs[names.index(n)]

@@ -38,7 +38,7 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec, n: int = 4001) -> 
     for a in range(len(trajs)):
         for b in range(a + 1, len(trajs)):
             both = t[trajs[a].exists(t) & trajs[b].exists(t)]
-            entry = {}
+            entry: dict[str, float | None] = {"time_of_min": None}
             for kind in INTERPOLANTS:
                 if len(both) == 0:
                     entry[kind] = float("inf")

@@ -92,7 +92,6 @@ class Grid:
     node_s: np.ndarray
     elem_nodes: np.ndarray
     eval_s: np.ndarray
-    eval_elem: np.ndarray
     E_state: np.ndarray
     E_control: np.ndarray
 
@@ -141,10 +140,6 @@ class Grid:
     def control_local(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sparse form of ``control_matrix(s)``."""
         return local_basis(self.bounds, self.tau, np.arange(self.n_colloc).reshape(self.n_el, self.nc), s)
-
-    def element_of(self, s: np.ndarray) -> np.ndarray:
-        """The element holding each ``s`` (a boundary point goes to the later element, 1 to the last)."""
-        return element_of(self.bounds, s)
 
     def state_matrix(self, s: np.ndarray) -> np.ndarray:
         """Interpolation matrix (``len(s) × n_nodes``) from state nodes to arbitrary ``s``."""
@@ -198,6 +193,5 @@ def make_grid(n_el: int, nc: int, ne: int, family: str = "cgl",
     eval_s = np.linspace(0.0, 1.0, ne)
     slots = np.arange(n_el * nc).reshape(n_el, nc)
     return Grid(family, nc, bounds, tau, differentiation_matrix(tau), node_s, elem_nodes, eval_s,
-                element_of(bounds, eval_s),
                 layout_matrix(bounds, tau, elem_nodes, len(node_s), eval_s),
                 layout_matrix(bounds, tau, slots, n_el * nc, eval_s))

@@ -3,6 +3,7 @@
 //   nlcheck file.nl   -> one JSON line {"n","m","f","g","grad_norm","jac_sum","hess_sum"}, exit 0
 //                        or one error line on stderr, exit 2
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
 #include <cstdio>
@@ -62,6 +63,35 @@ void fd_check(const Problem& p, const char* name) {
               ej, wj, eh, wh);
 }
 
+// Times repeated evaluations at x0 (each after set_x, as after a new Ipopt iterate).
+void bench_eval(const Problem& p, const char* name) {
+  Evaluator ev(p, p.nobj > 0 ? 0 : -1);
+  std::vector<double> x(p.x0), g(p.m), grad(p.n), jac(ev.jac_row().size()), hess(ev.hess_row().size()), lam(p.m, 1.0);
+  double t[5] = {0, 0, 0, 0, 0};
+  const int R = 20;
+  for (int r = 0; r < R; ++r) {
+    x[0] += 1e-12;
+    auto c0 = std::chrono::steady_clock::now();
+    ev.set_x(x.data());
+    volatile double f = ev.obj_value();
+    (void)f;
+    auto c1 = std::chrono::steady_clock::now();
+    ev.con_values(g.data());
+    auto c2 = std::chrono::steady_clock::now();
+    ev.obj_grad(grad.data());
+    auto c3 = std::chrono::steady_clock::now();
+    ev.jac_values(jac.data());
+    auto c4 = std::chrono::steady_clock::now();
+    ev.hess_values(1.0, lam.data(), hess.data());
+    auto c5 = std::chrono::steady_clock::now();
+    auto d = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+    t[0] += d(c0, c1); t[1] += d(c1, c2); t[2] += d(c2, c3); t[3] += d(c3, c4); t[4] += d(c4, c5);
+  }
+  std::printf("%s nodes %zu terms %zu  per call (ms): f %.3f g %.3f grad %.3f jac %.3f hess %.3f\n", name,
+              ev.tape_nodes(), ev.n_terms(), 1e3 * t[0] / R, 1e3 * t[1] / R, 1e3 * t[2] / R, 1e3 * t[3] / R,
+              1e3 * t[4] / R);
+}
+
 void num(double v) {
   if (std::isfinite(v)) std::printf("%.17g", v);
   else std::printf("null");
@@ -106,10 +136,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   int status = 0;
-  bool fd = false, derivs = false;
+  bool fd = false, derivs = false, bench = false;
   for (int a = 1; a < argc; ++a) {
     if (std::string(argv[a]) == "--fd") {
       fd = true;
+      continue;
+    }
+    if (std::string(argv[a]) == "--bench") {
+      bench = true;
       continue;
     }
     if (std::string(argv[a]) == "--derivs") {
@@ -124,6 +158,10 @@ int main(int argc, char** argv) {
       }
       if (derivs) {
         dump_derivs(p);
+        continue;
+      }
+      if (bench) {
+        bench_eval(p, argv[a]);
         continue;
       }
       Evaluator ev(p, p.nobj > 0 ? 0 : -1);

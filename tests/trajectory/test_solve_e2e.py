@@ -121,3 +121,11 @@ def test_planar_aircraft_model_solves_case1(tmp_path):
     assert code == 0 and r["status"] == "solved"
     assert r["min_separation_ratio"] >= 0.99
     assert r["reintegration_error"] < 0.05
+
+
+def test_bad_scenario_field_is_a_user_error(tmp_path, capsys):
+    raw = tomllib.loads((resources.files("modelgen.scenarios") / "table1_case1.toml").read_text())
+    raw["vehicles"][1]["goal"]["z"] = 3.0
+    code = cli.main(["solve", _write(tmp_path, raw), "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert "vehicles[1].goal.z: unknown state of model 'planar'" in capsys.readouterr().err
