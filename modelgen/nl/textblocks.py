@@ -65,6 +65,15 @@ def take(block: Block, index: np.ndarray) -> Block:
     return matrix[index], mask[index] if mask.shape[0] > 1 else mask
 
 
+def split(block: Block, n: int) -> list[Block]:
+    """A block of ``k·n`` records (``k`` columns stacked one after another) as ``k`` blocks of ``n``."""
+    matrix, mask = block
+    parts = len(matrix) // n if n else 0
+    if mask.shape[0] == 1:
+        return [(matrix[i * n:(i + 1) * n], mask) for i in range(parts)]
+    return [(matrix[i * n:(i + 1) * n], mask[i * n:(i + 1) * n]) for i in range(parts)]
+
+
 def number_strings(values: np.ndarray) -> np.ndarray:
     """Shortest round-trip text of each value; integral values without a trailing '.0'."""
     values = np.asarray(values, dtype=float)

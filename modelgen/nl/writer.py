@@ -23,7 +23,7 @@ from . import textblocks as tb
 from .tokens import Column, render_terms
 
 CHUNK = 1 << 16
-RUNS_MAX = 256
+UNIFORM_ROWS_MIN = 64
 UNIFORM_WIDTH_MAX = 32
 
 
@@ -79,17 +79,32 @@ class _Text:
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def _column(self, c: Column, rows: slice, n: int) -> tb.Block:
-        if c.kind == "o":
-            label = f"\t#{BY_CODE[int(c.value)].name}" if self.comments else ""
-            return tb.const_block(f"o{c.value}{label}\n", n)
-        if c.kind == "c":
-            return tb.const_block(f"{c.value}\n", n)
-        if c.kind == "v":
-            return tb.take(self.var_table, c.value[rows])
-        if not c.varies:
-            return tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n)
-        return tb.stack([tb.const_block("n", n), tb.number_block(c.value[rows]), tb.const_block("\n", n)], n)
+    def _columns(self, columns: list[Column], rows: slice) -> list[tb.Block]:
+        """Blocks of every token column; per-instance numbers and variables are formatted in one
+        call per kind for the whole family, then split, so many-column templates stay cheap."""
+        n = rows.stop - rows.start
+        blocks: list[tb.Block | None] = []
+        numbers, variables = [], []
+        for c in columns:
+            if c.kind == "o":
+                label = f"\t#{BY_CODE[int(c.value)].name}" if self.comments else ""
+                blocks.append(tb.const_block(f"o{c.value}{label}\n", n))
+            elif c.kind == "c":
+                blocks.append(tb.const_block(f"{c.value}\n", n))
+            elif not c.varies:
+                blocks.append(tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n))
+            else:
+                (variables if c.kind == "v" else numbers).append((len(blocks), c.value[rows]))
+                blocks.append(None)
+        if variables:
+            for (at, _), block in zip(variables, tb.split(tb.take(self.var_table, np.concatenate([v for _, v in variables])), n)):
+                blocks[at] = block
+        if numbers:
+            values = np.concatenate([v for _, v in numbers])
+            table = tb.stack([tb.const_block("n", 1), tb.number_block(values), tb.const_block("\n", 1)], len(values))
+            for (at, _), block in zip(numbers, tb.split(table, n)):
+                blocks[at] = block
+        return blocks
 
     def constraints(self, first: int, n: int, columns: list[Column]) -> None:
         """``C`` segments of rows ``first .. first+n-1``, all with the same token columns."""
@@ -101,12 +116,11 @@ class _Text:
             if self.comments and self.row_labels is not None:
                 head += [tb.const_block("\t#", count), tb.text_block(self.row_labels[numbers])]
             head.append(tb.const_block("\n", count))
-            self.out.write(tb.join(head + [self._column(c, rows, count) for c in columns], count))
+            self.out.write(tb.join(head + self._columns(columns, rows), count))
 
     def objective(self, index: int, sense: int, name: str, columns: list[Column]) -> None:
         label = f"\t#{name}" if self.comments else ""
-        self.out.write(tb.join([tb.const_block(f"O{index} {sense}{label}\n", 1)]
-                               + [self._column(c, slice(0, 1), 1) for c in columns], 1))
+        self.out.write(tb.join([tb.const_block(f"O{index} {sense}{label}\n", 1)] + self._columns(columns, slice(0, 1)), 1))
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.write_lines([f"{key}{len(index)}"])
@@ -133,46 +147,51 @@ class _Text:
         self.out.write(tb.join([tb.int_block(counts), tb.const_block("\n", len(counts))], len(counts)))
 
     def entries(self, key: str, entries: Entries, first: int = 0) -> None:
-        """``J``/``G`` segments. Runs of rows with the same entry count (a family's rows usually are)
-        are written as uniform records, one per row; other rows go through the general path."""
+        """``J``/``G`` segments. Long runs of rows with the same entry count (a family's rows
+        usually are) are written as uniform records, one per row; the other rows are written in
+        bounded chunks by the general path."""
         lengths = np.diff(entries.indptr)
         present = np.flatnonzero(lengths)
-        if not len(present):
-            return
         change = np.flatnonzero(np.diff(lengths[present])) + 1
-        bounds = np.concatenate([[0], change, [len(present)]])
-        if len(bounds) > RUNS_MAX + 1:
-            self._general_entries(key, entries, present, first)
-            return
-        for start, stop in zip(bounds[:-1], bounds[1:]):
-            rows = present[start:stop]
-            width = int(lengths[rows[0]])
-            if width > UNIFORM_WIDTH_MAX:
-                self._general_entries(key, entries, rows, first)
-                continue
-            span = slice(int(entries.indptr[rows[0]]), int(entries.indptr[rows[-1] + 1]))
-            cols = entries.cols[span].reshape(len(rows), width)
-            vals = entries.vals[span].reshape(len(rows), width)
-            n = len(rows)
-            blocks = [tb.const_block(key, n), tb.int_block(rows + first), tb.const_block(f" {width}\n", n)]
-            for k in range(width):
-                blocks += [tb.int_block(cols[:, k]), tb.const_block(" ", n), tb.number_block(vals[:, k]),
-                           tb.const_block("\n", n)]
+        starts = np.concatenate([[0], change])
+        stops = np.concatenate([change, [len(present)]])
+        width = lengths[present[starts]] if len(present) else np.zeros(0, np.int64)
+        uniform = (stops - starts >= UNIFORM_ROWS_MIN) & (width <= UNIFORM_WIDTH_MAX)
+        pending = 0
+        for i in np.flatnonzero(uniform):
+            self._general_entries(key, entries, present[pending:starts[i]], first)
+            self._uniform_entries(key, entries, present[starts[i]:stops[i]], int(width[i]), first)
+            pending = stops[i]
+        self._general_entries(key, entries, present[pending:], first)
+
+    def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
+        for at in range(0, len(rows), CHUNK):
+            part = rows[at:at + CHUNK]
+            n = len(part)
+            span = slice(int(entries.indptr[part[0]]), int(entries.indptr[part[-1] + 1]))
+            cols = tb.split(tb.int_block(entries.cols[span].reshape(n, width).T.reshape(-1)), n)
+            vals = tb.split(tb.number_block(entries.vals[span].reshape(n, width).T.reshape(-1)), n)
+            blocks = [tb.const_block(key, n), tb.int_block(part + first), tb.const_block(f" {width}\n", n)]
+            for c, v in zip(cols, vals):
+                blocks += [c, tb.const_block(" ", n), v, tb.const_block("\n", n)]
             self.out.write(tb.join(blocks, n))
 
-    def _general_entries(self, key: str, entries: Entries, present: np.ndarray, first: int) -> None:
-        lengths = np.diff(entries.indptr)[present]
-        rows = len(present)
-        index = np.concatenate([np.arange(entries.indptr[r], entries.indptr[r + 1]) for r in present]) \
-            if rows < len(entries.indptr) - 1 else np.arange(len(entries.cols))
-        cols, vals, nnz = entries.cols[index], entries.vals[index], len(index)
-        headers = tb.stack([tb.const_block(key, rows), tb.int_block(present + first), tb.const_block(" ", rows),
-                            tb.int_block(lengths), tb.const_block("\n", rows)], rows)
-        owner = np.repeat(np.arange(rows), lengths)
-        opens_row = np.zeros(nnz, dtype=bool)
-        opens_row[np.concatenate([[0], np.cumsum(lengths)[:-1]])] = True
-        self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(cols),
-                                tb.const_block(" ", nnz), tb.number_block(vals), tb.const_block("\n", nnz)], nnz))
+    def _general_entries(self, key: str, entries: Entries, rows: np.ndarray, first: int) -> None:
+        """Rows of any lengths: each entry line carries its row's header, shown on the first entry."""
+        for at in range(0, len(rows), CHUNK):
+            part = rows[at:at + CHUNK]
+            lengths = entries.indptr[part + 1] - entries.indptr[part]
+            offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+            nnz = int(lengths.sum())
+            owner = np.repeat(np.arange(len(part)), lengths)
+            index = entries.indptr[part][owner] + np.arange(nnz) - offsets[owner]
+            headers = tb.stack([tb.const_block(key, len(part)), tb.int_block(part + first), tb.const_block(" ", len(part)),
+                                tb.int_block(lengths), tb.const_block("\n", len(part))], len(part))
+            opens_row = np.zeros(nnz, dtype=bool)
+            opens_row[offsets] = True
+            self.out.write(tb.join([tb.masked(tb.take(headers, owner), opens_row), tb.int_block(entries.cols[index]),
+                                    tb.const_block(" ", nnz), tb.number_block(entries.vals[index]),
+                                    tb.const_block("\n", nnz)], nnz))
 
 
 class _Binary:
