@@ -51,3 +51,11 @@ class SolverTimeoutError(SolverFailedError):
 
 class RunDirError(ModelgenError):
     """The run folder cannot be created or written (permissions, disk full)."""
+
+
+class ScenarioError(ModelgenError):
+    """A scenario file is missing, unreadable or invalid; the message names the file and field."""
+
+
+class PlotsUnavailable(ModelgenError):
+    """matplotlib (the ``plots`` extra) is not installed."""

@@ -516,7 +516,7 @@ def solve_nl(nl_path: str | os.PathLike, solver: str | os.PathLike | None = None
 def solve(model: Any, solver: str | os.PathLike | None = None,
           options: Mapping[str, Any] | Sequence[str] | None = None, timeout: float | None = None,
           run_dir: str | os.PathLike | None = None, keep: bool = False, warm_start: Result | None = None,
-          stream: bool = True, binary: bool = False) -> Result:
+          stream: bool = True, binary: bool = False, comments: bool = False) -> Result:
     """Write ``model`` as ``.nl``, run an AMPL solver on it, and map the ``.sol`` back to the model.
 
     ``model``: a Model, or a function without arguments that builds one (then ``times["build"]``
@@ -526,7 +526,7 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
     folder otherwise, kept only with ``keep=True`` or when the solve fails); ``warm_start``: a
     previous :class:`Result` whose primals and duals become the initial point; ``stream``: echo
     the solver's log to stdout live; ``binary``: write a binary ``.nl`` (solvers answer with a
-    binary ``.sol``).
+    binary ``.sol``); ``comments``: name every constraint, variable and operator in the text ``.nl``.
     """
     model, build_s = _built(model)
     solver_path = find_solver(solver)
@@ -535,7 +535,7 @@ def solve(model: Any, solver: str | os.PathLike | None = None,
     arguments, hard_limit = solver_arguments(solver_path, options, timeout, warm_start)
     start = time.perf_counter()
     with _initial_point(model, warm_start) as dual_init:
-        nlmap = _write(model, stub, dual_init, binary)
+        nlmap = _write(model, stub, dual_init, binary, comments)
     write_s = time.perf_counter() - start
     run = _run_keeping_log(nlmap.nl_path, solver_path, arguments, hard_limit, sys.stdout if stream else None, stub)
     start = time.perf_counter()
@@ -593,10 +593,10 @@ def _run_folder(run_dir: str | os.PathLike | None) -> tuple[Path, bool]:
     return folder, False
 
 
-def _write(model: Any, stub: Path, dual_init: np.ndarray | None, binary: bool) -> Any:
+def _write(model: Any, stub: Path, dual_init: np.ndarray | None, binary: bool, comments: bool) -> Any:
     """Write the ``.nl``, ``.row`` and ``.col``; a full disk or a read-only folder becomes a :class:`RunDirError`."""
     try:
-        return write_nl(model, stub, binary=binary, names=True, dual_init=dual_init)
+        return write_nl(model, stub, binary=binary, comments=comments, names=True, dual_init=dual_init)
     except OSError as exc:
         reason = "the disk is full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
         raise RunDirError(f"cannot write {stub}.nl: {reason}; free some space or choose another run_dir") from exc

@@ -319,10 +319,22 @@ def sum_(expr: ArrayLike, axis: int | tuple[int, ...] | None = None) -> Any:
 
 
 def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
-    """``matrix @ expr`` over the last axis of ``expr``: shape (..., n) -> (..., m) for an (m, n) matrix."""
+    """``matrix @ expr`` over the last axis of ``expr``: shape (..., n) -> (..., m) for an (m, n) matrix.
+
+    Structural zeros are left out: each row sums only over its non-zero columns (rows with fewer
+    are padded with zero weights), so a sparse interpolation or differentiation matrix does not
+    put every column into every instance.
+    """
     a = np.asarray(matrix, dtype=float)
     if not isinstance(expr, Expr):
         return np.einsum("mn,...n->...m", a, np.asarray(expr, dtype=float))
     if a.ndim != 2 or a.shape[1] != expr.shape[-1]:
         raise ValueError(f"dot: matrix of shape {a.shape} does not match an expression of shape {expr.shape}")
-    return sum_(a * expr[..., None, :], axis=-1)
+    nonzero = a != 0
+    width = int(nonzero.sum(axis=1).max(initial=0))
+    if width == 0:
+        return Const(np.zeros(expr.shape[:-1] + (a.shape[0],)))
+    if width == a.shape[1]:
+        return sum_(a * expr[..., None, :], axis=-1)
+    cols = np.argsort(~nonzero, axis=1, kind="stable")[:, :width]
+    return sum_(np.take_along_axis(a, cols, axis=1) * expr[..., cols], axis=-1)

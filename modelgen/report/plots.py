@@ -14,17 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.errors import ModelgenError
+from modelgen.errors import PlotsUnavailable
 from modelgen.trajectory.checks import obstacle_shape
 from modelgen.trajectory.polar import Ball
 from modelgen.trajectory.scenario import ObstacleSpec, Scenario
 from modelgen.trajectory.solution import Trajectory
 
 INSTALL_HINT = "matplotlib is needed for the figures: pip install 'modelgen[plots]' (bash setup.sh installs it)"
-
-
-class PlotsUnavailable(ModelgenError):
-    """matplotlib is not installed."""
 
 
 def _pyplot() -> Any:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.errors import ModelgenError
+from modelgen.errors import ScenarioError
 from modelgen.trajectory.nodes import NODE_FAMILIES
 from modelgen.trajectory.vehicles import MODELS, VehicleModel
 
@@ -26,10 +26,6 @@ INITIAL_METHODS = ("straight", "potential")
 
 
 NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-
-
-class ScenarioError(ModelgenError):
-    """A scenario file is missing, unreadable or invalid; the message names the file and field."""
 
 
 @dataclass(frozen=True)

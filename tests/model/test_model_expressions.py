@@ -153,3 +153,14 @@ def test_sum_over_an_empty_axis_is_zero():
     s = mg.sum(x, axis=1)
     assert isinstance(s, Const) and s.shape == (2,)
     assert isinstance(mg.sum(m.var("w", (3, 2)), axis=1), Sum)
+
+
+def test_dot_leaves_structural_zeros_out():
+    m = mg.Model()
+    x = m.var("x", (3, 5))
+    a = np.array([[1.0, 0, 2, 0, 0], [0, 0, 0, 3, 0], [0, 0, 0, 0, 0]])
+    family = m.subject_to("c", mg.dot(a, x) >= 0)
+    assert family.body.coef.shape == (9, 2)
+    point = _point(m, 4)
+    np.testing.assert_allclose(constraint_values(m, point), (point.reshape(3, 5) @ a.T).reshape(-1))
+    assert isinstance(mg.dot(np.zeros((2, 5)), x), Const)
