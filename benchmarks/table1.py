@@ -1,7 +1,7 @@
 """Table I, each case repeated: median and spread of our solver time and pipeline time, and the
 ratio of the paper's reported time to our median solver time.
 
-    python benchmarks/table1.py [--repeat 5]
+    python benchmarks/table1.py [--repeat 5] [-- MODELGEN-SOLVE-ARGS...]
 
 The paper's times were measured with AMPL + IPOPT on a 3.4 GHz quad-core desktop of about 2013;
 ours on this machine, so the ratio says how far past the paper the whole stack is here, not a
@@ -25,12 +25,17 @@ from modelgen.report.table1 import CASES  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5, help="solves per case")
+    parser.add_argument("solve_args", nargs=argparse.REMAINDER,
+                        help="extra `modelgen solve` arguments after --, e.g. -- --dual-time-bound 5")
     args = parser.parse_args()
+    extra = [a for a in args.solve_args if a != "--"]
+    if extra:
+        print(f"modelgen solve arguments: {' '.join(extra)}")
     ratios = []
     print(f"{'case':26} {'paper s':>8} {'solver median':>14} {'[min, max]':>18} {'pipeline median':>16} {'iters':>6} {'speedup':>8}")
     with tempfile.TemporaryDirectory() as tmp:
         for case in CASES:
-            runs = [solve(case.scenario, Path(tmp) / f"{case.scenario}-{i}") for i in range(args.repeat)]
+            runs = [solve(case.scenario, Path(tmp) / f"{case.scenario}-{i}", *extra) for i in range(args.repeat)]
             ok = [r for r in runs if r["status"] == "solved"]
             if not ok:
                 print(f"{case.label:26} failed: {runs[0].get('message', '')[:80]}")

@@ -83,10 +83,12 @@ bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
   return true;
 }
 
-bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index, Number* g) {
+bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index m, Number* g) {
   Timer t(st_.t_g, st_.n_g);
   point(x, new_x);
   ev_.con_values(g);
+  for (Index i = 0; i < m; ++i)   // a domain error (log of a negative, ...) is an evaluation error
+    if (!std::isfinite(g[i])) return false;
   return true;
 }
 

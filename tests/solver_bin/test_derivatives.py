@@ -15,15 +15,21 @@ CHECK = ("derivative_test=second-order", "derivative_test_print_all=no", "max_it
          "print_level=5")
 
 # Corpus files checked (V segments of every kind, all opcodes that occur in the corpus, both formats).
+# Not here: files on which the checker's one-sided differences (step 1e-8) drown in rounding because the
+# functions are large (lakes ~1e12, qpcboei*, 3pk, chebyqad, coshfun, dittert, steenbrb, avion2, mancino;
+# e.g. lakes reports grad_f[31] = -473.36 ~ 0: f changes by 5e-6, below one ulp of f), and files where
+# the 3.11.9 second-order checker is too slow (it is quadratic in n: elec100 > 100 s, kissing 27 s).
+# All of those are checked exactly against CasADi's AD in test_casadi.py instead; bin/nlcheck --fd (central
+# differences) agrees too.
 CORPUS_FILES = ["hs071.nl", "hs114.nl", "hs085.nl", "hs070.nl", "hs091.nl", "s365mod.nl", "weeds.nl",
-                "aircrftb.nl", "minsurf.nl", "hs107.nl", "lakes.nl", "ex6.nl", "modele_opti.nl", "robot.nl",
-                "chebyqad.nl", "cresc4.nl", "bearing.nl", "coshfun.nl", "s332.nl", "yfit.nl", "elec100.nl",
-                "hs099.nl", "lnts50.nl", "ganges.nl", "hanging.nl", "binary/oet2.nl", "binary/ngone.nl",
-                "binary/dittert.nl", "binary/cbratu2d.nl", "binary/bigbank.nl", "binary/steenbrb.nl"]
+                "aircrftb.nl", "minsurf.nl", "hs107.nl", "ex6.nl", "modele_opti.nl", "robot.nl", "cresc4.nl",
+                "bearing.nl", "s332.nl", "yfit.nl", "hs099.nl", "hs087.nl", "hs109.nl", "hs110.nl", "polak1.nl",
+                "makela3.nl", "dnieper.nl", "avgasb.nl", "camshape100.nl", "binary/oet2.nl", "binary/expfitc.nl",
+                "binary/ksip.nl"]
 
 
 def check(driver, nl):
-    r = run(driver, nl, *CHECK, timeout=300)
+    r = run(driver, nl, *CHECK, timeout=120)
     out = r.stdout
     assert "Starting derivative checker for second derivatives" in out, out[-2000:]
     assert "No errors detected by derivative checker." in out, "\n".join(
