@@ -3,10 +3,11 @@
 The model: 200,000 bilinear separating-hyperplane constraints
 ``y·(r_a − r_b) + y_t·(c_a·T_a − c_b·T_b) ≥ 1`` and 200,000 polar-set constraints
 ``y_1² + y_2² ≤ 1``, over random vehicle/evaluation-point pairs (seeded). Each tool runs in its
-own subprocess so that peak memory (VmHWM) is its own. Prints build time, write time, file size,
-peak memory and the ratios; the last line is ``build+write speedup vs Pyomo: <number>x``.
+own subprocess so that peak memory (VmHWM) is its own; the tools alternate, ``--repeat`` times, and
+the medians are reported. Prints build time, write time, file size, peak memory and the ratios; the
+last line is ``build+write speedup vs Pyomo: <number>x``.
 
-    python benchmarks/nl_write.py [--n 200000] [--out DIR]
+    python benchmarks/nl_write.py [--n 200000] [--repeat 3] [--out DIR]
 """
 from __future__ import annotations
 
@@ -100,6 +101,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, default=200_000, help="constraints per family")
     parser.add_argument("--out", type=Path, default=None, help="folder for the written files (default: a temporary one)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per tool, interleaved; medians are reported")
     parser.add_argument("--child", choices=("modelgen", "pyomo"), help=argparse.SUPPRESS)
     parser.add_argument("--stub", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -110,10 +112,14 @@ def main() -> None:
         out = args.out or Path(tmp)
         out.mkdir(parents=True, exist_ok=True)
         print(f"model: {args.n} bilinear + {args.n} quadratic constraints, {VEHICLES} vehicles x {POINTS} points", flush=True)
-        results = {}
-        for tool in ("modelgen", "pyomo"):
-            print(f"running {tool} ...", flush=True)
-            results[tool] = measure(tool, args.n, out)
+        runs: dict[str, list[dict]] = {"modelgen": [], "pyomo": []}
+        for i in range(args.repeat):
+            for tool in runs:
+                print(f"run {i + 1}/{args.repeat}: {tool} ...", flush=True)
+                runs[tool].append(measure(tool, args.n, out))
+        results = {tool: {key: float(np.median([r[key] for r in rs])) for key in ("build_s", "write_s", "size_mb", "peak_mb")}
+                   for tool, rs in runs.items()}
+    print(f"medians of {args.repeat} runs")
     print(f"{'tool':10} {'build s':>9} {'write s':>9} {'total s':>9} {'file MB':>9} {'peak MB':>9}")
     for tool, r in results.items():
         print(f"{tool:10} {r['build_s']:9.2f} {r['write_s']:9.2f} {r['build_s'] + r['write_s']:9.2f} {r['size_mb']:9.1f} {r['peak_mb']:9.0f}")
