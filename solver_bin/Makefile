@@ -1,6 +1,6 @@
 # Build of the AMPL-interfaced Ipopt driver.  `bash setup.sh` runs this; by hand:
 #   make -j2                      -> bin/ipopt and bin/nlcheck
-#   make sanitize                 -> build-san/nlcheck with AddressSanitizer + UBSan (clang++)
+#   make sanitize                 -> build-san/nlcheck and build-san/ipopt with ASan + UBSan (clang++)
 #   make fuzz                     -> build-fuzz/fuzz_reader (libFuzzer, clang++)
 CXX      ?= g++
 OPT      ?= -O3
@@ -27,10 +27,14 @@ bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	$(CXX) $(CXXFLAGS) -o $@ $^
 
 SANFLAGS = -O1 -g -std=c++17 -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
-sanitize: build-san/nlcheck
+sanitize: build-san/nlcheck build-san/ipopt
 build-san/nlcheck: $(CORE) src/nlcheck.cpp $(HDRS)
 	@mkdir -p build-san
 	clang++ $(SANFLAGS) -o $@ $(CORE) src/nlcheck.cpp
+# the whole driver (Ipopt itself is not instrumented)
+build-san/ipopt: $(CORE) $(DRV) $(HDRS)
+	@mkdir -p build-san
+	clang++ $(SANFLAGS) -I$(IPOPT_INC) -DHAVE_CSTDDEF -o $@ $(CORE) $(DRV) $(LDLIBS)
 
 fuzz: build-fuzz/fuzz_reader
 build-fuzz/fuzz_reader: $(CORE) fuzz/fuzz_reader.cpp $(HDRS)

@@ -14,11 +14,11 @@ _UNARY = {
     15: np.abs, 16: np.negative, 37: np.tanh, 38: np.tan, 39: np.sqrt, 40: np.sinh, 41: np.sin,
     42: np.log10, 43: np.log, 44: np.exp, 45: np.cosh, 46: np.cos, 47: np.arctanh, 49: np.arctan,
     50: np.arcsinh, 51: np.arcsin, 52: np.arccosh, 53: np.arccos, 13: np.floor, 14: np.ceil,
-    76: np.square,
+    77: np.square,
 }
 _BINARY = {
     0: np.add, 1: np.subtract, 2: np.multiply, 3: np.divide, 5: np.power, 48: np.arctan2,
-    75: np.power, 77: np.power,
+    76: np.power, 78: np.power,
 }
 _NARY = {54: lambda args: sum(args[1:], args[0]), 11: lambda args: np.minimum.reduce(args),
          12: lambda args: np.maximum.reduce(args)}

@@ -9,7 +9,7 @@ from .names import read_names
 from .opcodes import BY_CODE
 from .reader import Node, NLProblem
 
-_INFIX = {0: (" + ", 50), 1: (" - ", 50), 2: ("*", 60), 3: ("/", 60), 5: ("^", 80), 75: ("^", 80), 77: ("^", 80)}
+_INFIX = {0: (" + ", 50), 1: (" - ", 50), 2: ("*", 60), 3: ("/", 60), 5: ("^", 80), 76: ("^", 80), 78: ("^", 80)}
 
 
 def _number(value: float) -> str:
@@ -38,13 +38,13 @@ def _apply(code: int, args: list[tuple[str, int]]) -> tuple[str, int]:
     if code in _INFIX:
         symbol, prec = _INFIX[code]
         (a, pa), (b, pb) = args
-        left = a if pa > prec or (pa == prec and code != 5) else f"({a})"
+        left = a if pa > prec or (pa == prec and code not in (5, 76, 78)) else f"({a})"
         right = b if pb > prec or (pb == prec and code in (0, 2)) else f"({b})"
         return f"{left}{symbol}{right}", prec
     if code == 16:
         a, pa = args[0]
         return (f"-{a}" if pa > 70 else f"-({a})"), 70
-    if code == 76:
+    if code == 77:
         a, pa = args[0]
         return (f"{a}^2" if pa > 80 else f"({a})^2"), 80
     if code == 54:

@@ -49,9 +49,9 @@ SUPPORTED: tuple[Operator, ...] = (
     Operator(52, "acosh", 1, "acosh"),
     Operator(53, "acos", 1, "acos"),
     Operator(54, "sumlist", -1, "sum"),
-    Operator(75, "pow_const", 2, "^"),
-    Operator(76, "square", 1, "^2"),
-    Operator(77, "pow_base", 2, "^"),
+    Operator(76, "pow_const", 2, "^"),
+    Operator(77, "square", 1, "^2"),
+    Operator(78, "pow_base", 2, "^"),
     Operator(11, "min", -1, "min", smooth=False),
     Operator(12, "max", -1, "max", smooth=False),
     Operator(13, "floor", 1, "floor", smooth=False),
@@ -63,7 +63,7 @@ UNSUPPORTED_NAMES: dict[int, str] = {
     22: "lt", 23: "le", 24: "eq", 28: "ge", 29: "gt", 30: "ne", 34: "not", 35: "if-then-else",
     55: "intdiv", 56: "precision", 57: "round", 58: "trunc", 59: "count", 60: "numberof",
     61: "numberofs", 65: "if-then-else (symbolic)", 70: "and-list", 71: "or-list",
-    72: "implies", 73: "iff", 74: "alldiff", 64: "plterm (piecewise linear)",
+    72: "implies", 73: "iff", 74: "alldiff", 75: "somesame", 64: "plterm (piecewise linear)",
 }
 
 BY_CODE: dict[int, Operator] = {op.code: op for op in SUPPORTED}

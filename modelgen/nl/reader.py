@@ -126,13 +126,13 @@ class _Text:
         except ValueError:
             raise self.at(-1, f"expected a number, found {word!r}") from None
 
-    def expression(self) -> Node:
+    def expression(self, n_refs: int) -> Node:
         def token() -> tuple[str, str]:
             words = self.line()
             if not words:
                 raise self.at(-1, "empty expression line")
             return words[0][0], words[0][1:] or (words[1] if len(words) > 1 else "")
-        return _parse_prefix(token, self.fail_prev, self.number)
+        return _parse_prefix(token, self.fail_prev, self.number, n_refs)
 
     def fail_prev(self, problem: str) -> NLFormatError:
         return self.at(-1, problem)
@@ -189,7 +189,7 @@ class _Binary:
     def key(self) -> tuple[str, list[str]]:
         return self.char(), []
 
-    def expression(self) -> Node:
+    def expression(self, n_refs: int) -> Node:
         def token() -> tuple[str, Union[int, float, str]]:
             kind = self.char()
             if kind == "o":
@@ -209,7 +209,7 @@ class _Binary:
             if kind == "f":
                 return kind, self.take("<i")
             return kind, ""
-        return _parse_prefix(token, self.fail, float, counts=lambda: self.take("<i"))
+        return _parse_prefix(token, self.fail, float, n_refs, counts=lambda: self.take("<i"))
 
     def pairs(self, count: int, what: str, value: type = float) -> list[tuple[int, float]]:
         return [(self.take("<i"), self.take("<i" if value is int else "<d")) for _ in range(count)]
@@ -224,13 +224,24 @@ class _Binary:
         return code, [self.take("<d") for _ in range(need)]
 
 
-def _parse_prefix(token, fail, number, counts=None) -> Node:
-    """Parse one prefix expression iteratively (AMPL expressions can nest thousands deep)."""
+def _integer(value, fail, what: str) -> int:
+    try:
+        return int(value)
+    except ValueError:
+        raise fail(f"bad {what} {value!r}") from None
+
+
+def _parse_prefix(token, fail, number, n_refs: int, counts=None) -> Node:
+    """Parse one prefix expression iteratively (AMPL expressions can nest thousands deep).
+
+    ``n_refs`` is the number of variables an expression may name (variables, then the defined
+    variables read so far).
+    """
     stack: list[list] = []
     while True:
         kind, value = token()
         if kind == "o":
-            code = int(value)
+            code = _integer(value, fail, "operator")
             op = BY_CODE.get(code)
             if op is None:
                 raise fail(f"unsupported operator o{code} ({describe(code)})")
@@ -245,7 +256,9 @@ def _parse_prefix(token, fail, number, counts=None) -> Node:
         if kind == "n":
             node: Node = ("n", float(number(value)) if isinstance(value, str) else float(value))
         elif kind == "v":
-            node = ("v", int(value))
+            node = ("v", _integer(value, fail, "variable"))
+            if not 0 <= node[1] < n_refs:
+                raise fail(f"variable index {node[1]} out of range 0..{n_refs - 1}")
         elif kind == "f":
             raise fail("imported functions are not supported")
         elif kind == "h":
@@ -364,19 +377,19 @@ def _parse_body(path, binary, options, header, name, cur) -> NLProblem:
             need = {"C": 1, "L": 1, "O": 2, "J": 2, "G": 2, "d": 1, "x": 1, "k": 1, "V": 3, "S": 2, "F": 3}[key]
             values = cur.ints(args, need, f"segment {key}") if not binary else [int(a) for a in args[:need]]
         if key == "C":
-            con_exprs[index(values[0], m, "constraint")] = cur.expression()
+            con_exprs[index(values[0], m, "constraint")] = cur.expression(n + len(defined))
         elif key == "L":
-            logical.append(cur.expression())
+            logical.append(cur.expression(n + len(defined)))
         elif key == "O":
             i = index(values[0], no, "objective")
             sense[i] = values[1]
-            obj_exprs[i] = cur.expression()
+            obj_exprs[i] = cur.expression(n + len(defined))
         elif key == "V":
             i, j, usage = values
             if i != n + len(defined):
                 raise cur.fail_prev(f"defined variable {i} out of order (expected {n + len(defined)})")
             linear = cur.pairs(j, "defined variable")
-            defined.append(DefinedVar(i, linear, cur.expression(), usage))
+            defined.append(DefinedVar(i, linear, cur.expression(n + len(defined)), usage))
         elif key == "d":
             for i, v in cur.pairs(values[0], "initial dual"):
                 duals0[index(i, m, "constraint")] = v

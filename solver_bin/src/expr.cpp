@@ -474,6 +474,7 @@ void Evaluator::build(const Problem& p) {
       }
   }
   nv_.assign(nodes_.size(), NV{0, 0, 0, 0, 0, 0});
+  gadj_.assign(nodes_.size(), 0.0);
   // free compile scratch
   var_memo_.clear(); var_memo_.shrink_to_fit();
   var_memo_tag_.clear(); var_memo_tag_.shrink_to_fit();
@@ -651,40 +652,48 @@ void Evaluator::obj_grad(double* g) {
   for (int j = 0; j < n_; ++j) g[j] = obj_lin_[j];
   if (objno_ < 0) return;
   ensure_obj();
-  double* adj = adj_.data();
   for (int t = obj_.t0; t < obj_.t1; ++t) {
     const Term& T = terms_[t];
+    double* adj = gadj_.data() + T.start;   // kept: the Hessian at this point reuses them
     reverse(T, T.w, adj);
     for (int q = 0; q < T.nv; ++q) g[tvar_glob_[T.vstart + q]] += adj[tvar_slot_[T.vstart + q]];
   }
+  obj_adj_ver_ = xver_;
 }
 
 void Evaluator::jac_values(double* v) {
   ensure_cons();
   std::copy(jlin_.begin(), jlin_.end(), v);
-  double* adj = adj_.data();
   for (int i = 0; i < m_; ++i)
     for (int t = cons_[i].t0; t < cons_[i].t1; ++t) {
       const Term& T = terms_[t];
+      double* adj = gadj_.data() + T.start;
       reverse(T, T.w, adj);
       for (int q = 0; q < T.nv; ++q) v[tjpos_[T.vstart + q]] += adj[tvar_slot_[T.vstart + q]];
     }
+  con_adj_ver_ = xver_;
 }
 
 void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) {
   std::fill(v, v + hrow_.size(), 0.0);
   if (objno_ >= 0 && obj_factor != 0.0) ensure_obj();
   if (m_ > 0) ensure_cons();
-  double* adj = adj_.data();
   double* tn = tan_.data();
   double* sa = sadj_.data();
   for (const Term& T : terms_) {
     if (!T.nonlinear) continue;
-    double mu = T.fn < 0 ? obj_factor : lambda[T.fn];
     if (T.fn < 0 && objno_ < 0) continue;
-    mu *= T.w;
-    if (mu == 0.0) continue;
-    reverse(T, mu, adj);
+    // First-order adjoints seeded with mu = multiplier * coefficient: those of the gradient or
+    // Jacobian at this point (seeded with the coefficient) times the multiplier, else a new sweep.
+    const double lam = T.fn < 0 ? obj_factor : lambda[T.fn];
+    if (lam == 0.0) continue;
+    const double* A;
+    if ((T.fn < 0 ? obj_adj_ver_ : con_adj_ver_) == xver_) {
+      A = gadj_.data() + T.start;
+    } else {
+      reverse(T, T.w, adj_.data());
+      A = adj_.data();
+    }
     const TNode* nd = nodes_.data() + T.start;
     const NV* r = nv_.data() + T.start;
     const int* slots = tvar_slot_.data() + T.vstart;
@@ -744,7 +753,7 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
           }
           default: {
             const NV& o = r[i];
-            const double ai = adj[i];
+            const double ai = lam * A[i];
             double* sa_ = sv + static_cast<size_t>(q.a) * K;
             const double* ta = tv + static_cast<size_t>(q.a) * K;
             if (is_binary(q.op)) {
@@ -807,7 +816,7 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
           }
           default: {
             const NV& o = r[i];
-            double ai = adj[i];
+            double ai = lam * A[i];
             if (is_binary(q.op)) {
               double ta = tn[q.a], tb = tn[q.b];
               sa[q.a] += si * o.d1a + ai * (o.d2aa * ta + o.d2ab * tb);

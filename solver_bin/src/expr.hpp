@@ -107,6 +107,8 @@ class Evaluator {
   size_t maxlen_ = 0;
   std::vector<double> x_;
   uint64_t xver_ = 0, obj_ver_ = ~0ull, con_ver_ = ~0ull;
+  uint64_t obj_adj_ver_ = ~0ull, con_adj_ver_ = ~0ull;   // point of the adjoints kept in gadj_
+  std::vector<double> gadj_;                              // per node: adjoint seeded with the term's coefficient
   std::vector<double> adj_, tan_, sadj_;
   static constexpr size_t kVecLimit = 1u << 18;   // nodes x directions for the vector-mode Hessian
   std::vector<double> vtan_, vsadj_;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 #include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "expr.hpp"
@@ -103,11 +104,22 @@ void dump_derivs(const Problem& p) {
   Evaluator ev(p, p.nobj > 0 ? 0 : -1);
   ev.set_x(p.x0.data());
   std::vector<double> g(p.m), grad(p.n), jac(ev.jac_row().size()), hess(ev.hess_row().size()), lam(p.m, 1.0);
+  // The Hessian twice: before the gradient/Jacobian (its own first-order sweep) and after them
+  // (reusing their adjoints); both must agree.
+  std::vector<double> hess0(hess.size());
+  ev.hess_values(1.0, lam.data(), hess0.data());
   double f = ev.obj_value();
   ev.con_values(g.data());
   ev.obj_grad(grad.data());
   ev.jac_values(jac.data());
   ev.hess_values(1.0, lam.data(), hess.data());
+  for (size_t k = 0; k < hess.size(); ++k)
+    if (!(std::fabs(hess[k] - hess0[k]) <= 1e-13 * std::max(1.0, std::fabs(hess[k]))) &&
+        !(std::isnan(hess[k]) && std::isnan(hess0[k]))) {
+      std::fprintf(stderr, "nlcheck: Hessian entry %zu differs with and without reused adjoints: %.17g %.17g\n",
+                   k, hess0[k], hess[k]);
+      std::exit(3);
+    }
   std::printf("{\"f\": ");
   num(f);
   std::printf(", \"g\": [");

@@ -27,6 +27,13 @@ NlTNLP::NlTNLP(const Problem& p, Evaluator& ev, double sign, double max_wall_tim
     : p_(p), ev_(ev), sign_(sign), wall_(max_wall_time), st_(st), res_(res),
       t0_(std::chrono::steady_clock::now()) {}
 
+bool NlTNLP::out_of_time() {
+  if (wall_ <= 0) return false;
+  double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  if (el > wall_) res_.wall_time_hit = true;
+  return res_.wall_time_hit;
+}
+
 void NlTNLP::point(const Number* x, bool new_x) {
   if (new_x || !have_x_) {
     ev_.set_x(x);
@@ -69,6 +76,7 @@ bool NlTNLP::get_starting_point(Index n, bool init_x, Number* x, bool init_z, Nu
 
 bool NlTNLP::eval_f(Index, const Number* x, bool new_x, Number& obj_value) {
   Timer t(st_.t_f, st_.n_f);
+  if (out_of_time()) return false;   // makes Ipopt stop soon even inside a long line search
   point(x, new_x);
   obj_value = sign_ * ev_.obj_value();
   return std::isfinite(obj_value);
@@ -85,6 +93,7 @@ bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
 
 bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index m, Number* g) {
   Timer t(st_.t_g, st_.n_g);
+  if (out_of_time()) return false;
   point(x, new_x);
   ev_.con_values(g);
   for (Index i = 0; i < m; ++i)   // a domain error (log of a negative, ...) is an evaluation error
@@ -131,14 +140,7 @@ bool NlTNLP::intermediate_callback(AlgorithmMode, Index iter, Number, Number, Nu
                                    Number, Number, Number, Number, Index, const IpoptData*,
                                    IpoptCalculatedQuantities*) {
   st_.iterations = iter;
-  if (wall_ > 0) {
-    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
-    if (el > wall_) {
-      res_.wall_time_hit = true;
-      return false;
-    }
-  }
-  return true;
+  return !out_of_time();
 }
 
 void NlTNLP::finalize_solution(SolverReturn status, Index n, const Number* x, const Number*,

@@ -60,6 +60,7 @@ class NlTNLP : public Ipopt::TNLP {
 
  private:
   void point(const Ipopt::Number* x, bool new_x);
+  bool out_of_time();   // max_wall_time passed (sets res_.wall_time_hit)
   const Problem& p_;
   Evaluator& ev_;
   double sign_;

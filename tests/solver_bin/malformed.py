@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import nlgen
-from conftest import CORPUS, FIXTURES
+from sb_common import CORPUS, FIXTURES
 
 SEGMENT_KEYS = set("CObdxrkJGVSFL")
 OPTIONAL = set("xdS")

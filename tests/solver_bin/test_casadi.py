@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import CORPUS, FIXTURES, SOLVER_DIR, solve, strip_comments
+from sb_common import CORPUS, FIXTURES, SOLVER_DIR, solve, strip_comments
 from problems import PROBLEMS
 
 casadi = pytest.importorskip("casadi")
@@ -78,9 +78,10 @@ def test_derivatives_match_casadi_ad(driver, tmp_path, entry):
     assert close(H, np.tril(hes)), "Hessian"
 
 
+@pytest.mark.parametrize("fmt", ["text", "binary"])
 @pytest.mark.parametrize("prob", PROBLEMS, ids=[p.name for p in PROBLEMS])
-def test_same_optimum_as_casadi_on_generated_models(driver, tmp_path, prob):
-    path = FIXTURES / f"{prob.name}.nl"
+def test_same_optimum_as_casadi_on_generated_models(driver, tmp_path, prob, fmt):
+    path = FIXTURES / (f"{prob.name}.nl" if fmt == "text" else f"{prob.name}_bin.nl")
     st, sol = solve(driver, path, tmp_path, "tol=1e-10")
     f_cas, x_cas, ok = casadi_solve(path, tmp_path)
     assert ok and sol.solve_result_num == 0

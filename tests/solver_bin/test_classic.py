@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import FIXTURES, eval_at_x0, solve
+from sb_common import FIXTURES, eval_at_x0, solve
 from problems import PROBLEMS
 
 CASES = [(p, fmt) for p in PROBLEMS for fmt in ("text", "binary")]

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import pytest
 
-from conftest import CORPUS, corpus_path, eval_at_x0, run, solve
+from sb_common import CORPUS, corpus_path, eval_at_x0, run, solve
 
 MANIFEST = json.loads((CORPUS / "MANIFEST.json").read_text()) if CORPUS.is_dir() else {"files": []}
 ENTRIES = [e for e in MANIFEST["files"] if e.get("dir") != "extra"]
@@ -20,8 +20,19 @@ DIFFERENT_END = {
                           "at 0.846617 after 721 (both Solve_Succeeded; kissing-number problems have many)", 5e-3),
     "binary/expfitc.nl": ("3.11.9 stops at 0.0233033, 3.14.19 at 0.0233046 (relative gap 5.6e-5); the SIF "
                           "optimum is 0.023303, i.e. 3.11.9 is the closer one", 1e-4),
+    "elec100.nl": ("100 electrons on a sphere: many local minima within 1e-5 of each other; which one 3.11.9 "
+                   "reaches depends on last-bit rounding of the derivatives (4448.3506 = the reference, and "
+                   "4448.4104 were both seen)", 3e-5),
 }
-# Reference solves that do not succeed: the driver must not claim success either.
+# Reference solves that do not succeed: the driver must not claim success either, except where named here.
+REF_FAILS_BUT = {
+    "modele_opti.nl": ("ill-conditioned robustness case (tan near its pole; dual infeasibility ~7e8 at the "
+                       "end): 3.14.19 stops with Error_In_Step_Computation, 3.11.9 ends either 'Solved To "
+                       "Acceptable Level' (1) or with 501/502, depending on last-bit rounding; never 0", {1}),
+    "polak3.nl": ("3.14.19 runs into max_iter after exp overflows to inf; the driver reports a non-finite "
+                  "constraint value as an evaluation error, Ipopt backtracks and reaches 5.9330033, the "
+                  "stated optimum 5.93300252 (checked below)", {0}),
+}
 WALL = {"binary/cresc132.nl": 20}
 
 
@@ -59,7 +70,11 @@ def test_corpus_solve(driver, entry, tmp_path):
     assert sol.ncon == entry["n_cons"] and len(sol.duals) == entry["n_cons"]
     assert sol.binary == (entry.get("format") == "binary")
     if not ref["success"]:
-        assert sol.solve_result_num >= 200, f"reference ended with {ref['status']}, driver claims success"
+        reason, allowed = REF_FAILS_BUT.get(key, ("", set()))
+        assert sol.solve_result_num >= 200 or sol.solve_result_num in allowed, \
+            f"reference ended with {ref['status']}, driver claims success {reason}"
+        if sol.solve_result_num == 0 and entry.get("known_optimum"):
+            assert st["objective"] == pytest.approx(entry["known_optimum"]["value"], rel=1e-6), reason
         return
     assert sol.solve_result_num < 100, f"{key}: {sol.message}"
     reason, rtol = DIFFERENT_END.get(key, ("", 1e-6))

@@ -5,10 +5,13 @@ The checker compares the driver's exact gradient, Jacobian and Hessian with fini
 starting point (after Ipopt has pushed it inside the bounds)."""
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 
 import nlgen
-from conftest import CORPUS, FIXTURES, run
+from sb_common import CORPUS, FIXTURES, run
 from problems import PROBLEMS
 
 CHECK = ("derivative_test=second-order", "derivative_test_print_all=no", "max_iter=0", "sb=yes",
@@ -28,8 +31,12 @@ CORPUS_FILES = ["hs071.nl", "hs114.nl", "hs085.nl", "hs070.nl", "hs091.nl", "s36
                 "binary/ksip.nl"]
 
 
-def check(driver, nl):
-    r = run(driver, nl, *CHECK, timeout=120)
+def check(driver, nl, tmp_path):
+    # run on a copy: the driver writes a .sol beside its input, and the corpus and fixtures stay clean
+    local = tmp_path / Path(nl).name
+    if Path(nl).resolve() != local.resolve():
+        shutil.copyfile(nl, local)
+    r = run(driver, local, *CHECK, timeout=120)
     out = r.stdout
     assert "Starting derivative checker for second derivatives" in out, out[-2000:]
     assert "No errors detected by derivative checker." in out, "\n".join(
@@ -37,8 +44,8 @@ def check(driver, nl):
 
 
 @pytest.mark.parametrize("prob", PROBLEMS, ids=[p.name for p in PROBLEMS])
-def test_checker_on_generated_models(driver, prob):
-    check(driver, FIXTURES / f"{prob.name}.nl")
+def test_checker_on_generated_models(driver, tmp_path, prob):
+    check(driver, FIXTURES / f"{prob.name}.nl", tmp_path)
 
 
 @pytest.mark.parametrize("binary", [False, True], ids=["text", "binary"])
@@ -47,20 +54,20 @@ def test_checker_on_every_operator(driver, tmp_path, binary, maximize):
     spec = nlgen.coverage_spec(maximize)
     nl = tmp_path / "cover.nl"
     nlgen.write(spec, nl, binary=binary)
-    check(driver, nl)
+    check(driver, nl, tmp_path)
 
 
 @pytest.mark.parametrize("name", CORPUS_FILES)
-def test_checker_on_corpus(driver, name):
+def test_checker_on_corpus(driver, tmp_path, name):
     f = CORPUS / name
     if not f.exists():
         pytest.skip("corpus not found")
-    check(driver, f)
+    check(driver, f, tmp_path)
 
 
 def test_every_operator_values(driver, tmp_path):
     """f(x0) and g(x0) of the coverage problem against a plain-Python evaluation (independent of C++)."""
-    from conftest import eval_at_x0
+    from sb_common import eval_at_x0
     for maximize in (False, True):
         spec = nlgen.coverage_spec(maximize)
         x = [spec.x0.get(j, 0.0) for j in range(spec.n)]

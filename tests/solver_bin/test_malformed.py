@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from conftest import run
+from sb_common import run
 from malformed import cases
 
 CASES = cases()

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from conftest import CORPUS, FIXTURES, SOLVER_DIR
+from sb_common import CORPUS, FIXTURES, SOLVER_DIR
 from malformed import cases
 
 SAN_MARKERS = ("AddressSanitizer", "runtime error:", "LeakSanitizer", "UndefinedBehaviorSanitizer")
@@ -61,3 +61,33 @@ def test_libfuzzer_short_run(san_nlcheck):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "Done" in r.stdout or "Done" in r.stderr
     assert set((SOLVER_DIR / "fuzz").glob("crash-*")) == before
+
+
+def test_sanitized_driver_end_to_end(san_nlcheck, tmp_path):
+    """The whole driver (TNLP, options, .sol writers) under ASan + UBSan, on solves in both formats,
+    maximisation, derivative checks, option errors and unreadable input."""
+    import nlgen
+    from problems import PROBLEMS
+    exe = san_nlcheck.parent / "ipopt"
+    assert exe.is_file()
+    env = {"ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "print_stacktrace=1", "PATH": "/usr/bin:/bin"}
+    runs = []
+    for p in PROBLEMS[:8]:
+        for name in (f"{p.name}.nl", f"{p.name}_bin.nl"):
+            shutil.copyfile(FIXTURES / name, tmp_path / name)
+            runs.append(([str(tmp_path / name), "-AMPL", "sb=yes", "print_level=0", "wantsol=6"], 0))
+    for mx in (False, True):
+        for binary in (False, True):
+            f = tmp_path / f"cov{int(mx)}{int(binary)}.nl"
+            nlgen.write(nlgen.coverage_spec(mx), f, binary=binary)
+            runs.append(([str(f), "-AMPL", "sb=yes", "derivative_test=second-order", "max_iter=5"], 0))
+    runs.append(([str(tmp_path / "hs001.nl"), "-AMPL", "no_such_option=1"], 1))
+    runs.append(([str(tmp_path / "hs001.nl"), "-AMPL", "max_wall_time=1e-9", "sb=yes"], 0))
+    (tmp_path / "bad.nl").write_bytes((FIXTURES / "hs071.nl").read_bytes()[:300])
+    runs.append(([str(tmp_path / "bad.nl"), "-AMPL"], 2))
+    runs.append(([str(tmp_path / "missing.nl"), "-AMPL"], 2))
+    for args, want in runs:
+        r = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=120, env=env, errors="replace")
+        assert r.returncode == want, (args, r.returncode, r.stderr[-2000:])
+        for m in SAN_MARKERS:
+            assert m not in r.stderr, (args, r.stderr[-3000:])

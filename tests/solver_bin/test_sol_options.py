@@ -8,7 +8,7 @@ import shutil
 import pytest
 
 import nlgen
-from conftest import CORPUS, FIXTURES, QUIET, read_sol, run, solve
+from sb_common import CORPUS, FIXTURES, QUIET, read_sol, run, solve
 
 TWO_OBJ = """g3 1 1 0\t# problem twoobj
  1 0 2 0 0

@@ -1,0 +1,135 @@
+"""Helpers for the C++ driver tests (paths, running the driver, reading its .sol files).  Kept out of
+conftest.py so that test modules import them by a name no other test folder uses.
+
+The .sol reader here is deliberately separate from modelgen.sol so that the driver's output format is
+checked against an independent reading of the layout (see solver_bin/README.md)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+SOLVER_DIR = REPO / "solver_bin"
+CORPUS = REPO / ".." / "shared" / "nl-corpus"
+FIXTURES = HERE / "fixtures"
+sys.path.insert(0, str(HERE))
+
+QUIET = ("sb=yes", "print_level=0")
+
+
+def corpus_path(entry: dict) -> Path:
+    return CORPUS / entry.get("dir", ".") / entry["name"]
+
+
+@dataclass
+class Sol:
+    message: str
+    options: list[int]
+    ncon: int
+    nvar: int
+    duals: list[float]
+    primals: list[float]
+    objno: int
+    solve_result_num: int
+    binary: bool
+
+
+def read_sol(path: Path) -> Sol:
+    data = Path(path).read_bytes()
+    if data[:4] == struct.pack("<i", 6) and data[4:10] == b"binary":
+        pos = 14
+        recs = []
+        while pos < len(data):
+            (ln,) = struct.unpack_from("<i", data, pos)
+            payload = data[pos + 4: pos + 4 + ln]
+            (ln2,) = struct.unpack_from("<i", data, pos + 4 + ln)
+            assert ln == ln2, "binary .sol record lengths disagree"
+            recs.append(payload)
+            pos += 8 + ln
+        k = 0
+        msg = []
+        while recs[k]:
+            msg.append(recs[k].decode())
+            k += 1
+        k += 1
+        opt = recs[k]
+        assert opt[:7] == b"Options"
+        ints = struct.unpack_from(f"<{(len(opt) - 7) // 4}i", opt, 7)
+        nopt = ints[0]
+        options = list(ints[1:1 + nopt])
+        ncon, nd, nvar, npr = ints[1 + nopt:5 + nopt]
+        duals = list(struct.unpack(f"<{nd}d", recs[k + 1]))
+        primals = list(struct.unpack(f"<{npr}d", recs[k + 2]))
+        objno, code = struct.unpack("<ii", recs[k + 3])
+        return Sol("\n".join(msg), options, ncon, nvar, duals, primals, objno, code, True)
+    lines = data.decode().split("\n")
+    k = 0
+    msg = []
+    while lines[k] != "":
+        msg.append(lines[k])
+        k += 1
+    k += 1
+    assert lines[k] == "Options", lines[k]
+    nopt = int(lines[k + 1])
+    options = [int(v) for v in lines[k + 2:k + 2 + nopt]]
+    k += 2 + nopt
+    ncon, nd, nvar, npr = (int(v) for v in lines[k:k + 4])
+    k += 4
+    duals = [float(v) for v in lines[k:k + nd]]
+    k += nd
+    primals = [float(v) for v in lines[k:k + npr]]
+    k += npr
+    parts = lines[k].split()
+    assert parts[0] == "objno"
+    return Sol("\n".join(msg), options, ncon, nvar, duals, primals, int(parts[1]), int(parts[2]), False)
+
+
+def run(driver: Path, nl, *args, env=None, timeout=300, cwd=None) -> subprocess.CompletedProcess:
+    e = dict(os.environ)
+    e.pop("ipopt_options", None)
+    if env:
+        e.update(env)
+    return subprocess.run([str(driver), str(nl), *args], capture_output=True, text=True, timeout=timeout, errors="replace",
+                          env=e, cwd=cwd)
+
+
+def solve(driver: Path, nl: Path, tmp_path: Path, *opts, timeout=300) -> tuple[dict, Sol]:
+    """Copies nl into tmp_path, solves it quietly, returns (stats, sol)."""
+    local = tmp_path / Path(nl).name
+    if not local.exists():
+        shutil.copyfile(nl, local)
+    stats = local.with_suffix(".stats.json")
+    r = run(driver, local, "-AMPL", *QUIET, *opts, f"--stats={stats}", timeout=timeout)
+    assert r.returncode == 0, f"driver failed on {nl}: {r.stderr}"
+    return json.loads(stats.read_text()), read_sol(local.with_suffix(".sol"))
+
+
+def eval_at_x0(driver: Path, nl) -> dict:
+    r = run(driver, nl, "-AMPL", "--eval-only")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def strip_comments(src: Path, dst: Path) -> Path:
+    """CasADi's import_nl cannot read '#' comments: cut them (text files only)."""
+    data = src.read_bytes()
+    if data[:1] == b"b":
+        # binary: only the ten header lines are text
+        lines = data.split(b"\n", 10)
+        head = [ln.split(b"#")[0].rstrip() for ln in lines[:10]]
+        dst.write_bytes(b"\n".join(head) + b"\n" + lines[10])
+        return dst
+    out = []
+    for ln in data.decode().split("\n"):
+        cut = ln.find("#")
+        out.append(ln[:cut].rstrip() if cut >= 0 else ln)
+    dst.write_text("\n".join(out))
+    return dst
