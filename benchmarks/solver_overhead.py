@@ -67,13 +67,18 @@ def ours(nl: Path, repeat: int, workdir: Path) -> dict:
         if r.returncode != 0:
             raise RuntimeError(r.stderr)
         d = json.loads(stats.read_text())
-        d["setup"] = d["t_read"] + d["t_setup"]
-        d["per_iter"] = d["t_eval"] / max(1, d["iterations"])
-        if best is None:
-            best = d
-        else:
-            best["setup"] = min(best["setup"], d["setup"])
-            best["per_iter"] = min(best["per_iter"], d["per_iter"])
+        best = _keep_best(best, d, d["t_read"] + d["t_setup"])
+    return best
+
+
+def _keep_best(best: dict | None, run: dict, setup: float) -> dict:
+    """The run's set-up time and evaluation time per iteration, keeping the minimum over repeats."""
+    run["setup"] = setup
+    run["per_iter"] = run["t_eval"] / max(1, run["iterations"])
+    if best is None:
+        return run
+    best["setup"] = min(best["setup"], run["setup"])
+    best["per_iter"] = min(best["per_iter"], run["per_iter"])
     return best
 
 
@@ -110,13 +115,7 @@ def casadi_run(nl: Path, repeat: int, workdir: Path) -> dict:
         if r.returncode != 0:
             raise RuntimeError(r.stderr[-2000:])
         d = json.loads(r.stdout.strip().splitlines()[-1])
-        d["setup"] = d["import"] + d["nlpsol"]
-        d["per_iter"] = d["t_eval"] / max(1, d["iterations"])
-        if best is None:
-            best = d
-        else:
-            best["setup"] = min(best["setup"], d["setup"])
-            best["per_iter"] = min(best["per_iter"], d["per_iter"])
+        best = _keep_best(best, d, d["import"] + d["nlpsol"])
     return best
 
 

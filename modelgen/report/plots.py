@@ -34,6 +34,13 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def _unit(scenario: Scenario, trajs: list[Trajectory]) -> tuple[float, str]:
     """Plot in km when the scene is larger than 20 km."""
     extent = max(np.ptp(tr.X[tr.axis_rows(("x", "y"))], axis=1).max() for tr in trajs)
@@ -102,10 +109,7 @@ def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
     ax.set_title(f"{scenario.name}: {title}", fontsize=8)
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
@@ -139,10 +143,7 @@ def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path
     for ax in axes.ravel()[len(pairs):]:
         ax.set_visible(False)
     fig.suptitle(f"{scenario.name}: relative motion on a common time grid", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_x_time(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
@@ -169,10 +170,7 @@ def plot_x_time(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path
     ax.set_title(f"{scenario.name}: x against time (o: evaluation points)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def write_figures(scenario: Scenario, trajs: list[Trajectory], folder: Path,
