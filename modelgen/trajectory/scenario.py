@@ -23,6 +23,10 @@ from modelgen.trajectory.vehicles import MODELS, VehicleModel
 OBSTACLE_SHAPES = ("box", "disk", "ball", "polygon")
 ZONE_SHAPES = ("disk", "box")
 INITIAL_METHODS = ("straight", "potential")
+# MUMPS' automatic ordering switches to METIS on large avoidance problems, whose KKT systems it
+# orders badly (a 4-vehicle, 30-point ring: 88 s for three iterations against 1.6 s with AMF);
+# approximate minimum fill keeps small cases as they were and large ones tractable.
+IPOPT_DEFAULTS = {"mumps_pivot_order": 2}
 
 
 NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -207,6 +211,9 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
     solver = r.table(raw, "solver", "")
     r.unknown(solver, {"name", "options"}, "solver")
     options = r.table(solver, "options", "solver")
+    name = str(solver.get("name", "ipopt"))
+    if name == "ipopt":
+        options = {**IPOPT_DEFAULTS, **options}
     desc = raw.get("description", "")
     if not isinstance(desc, str):
         raise r.fail("description", "must be a string")
@@ -218,7 +225,7 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
         vehicles=vehicles, obstacles=obstacles, separation=separation,
         initial=r.choice(initial, "method", "initial", INITIAL_METHODS, "straight"),
         effort=r.number(objective, "effort", "objective", 0.0),
-        solver=str(solver.get("name", "ipopt")), solver_options=dict(options),
+        solver=name, solver_options=dict(options),
     )
 
 
