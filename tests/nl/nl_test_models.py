@@ -8,15 +8,11 @@ from __future__ import annotations
 import numpy as np
 
 import modelgen as mg
+from modelgen.examples import hs071 as examples_hs071
 
 
 def hs071():
-    m = mg.Model("hs071")
-    x = m.var("x", 4, lb=1, ub=5, init=[1, 5, 5, 1])
-    m.minimize(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
-    m.subject_to("prod", x[0] * x[1] * x[2] * x[3] >= 25)
-    m.subject_to("norm", mg.sum(x ** 2) == 40)
-    return m, 17.0140172891
+    return examples_hs071.build(), 17.0140172891
 
 
 def hs035():
