@@ -1,18 +1,18 @@
 # Build of the AMPL-interfaced Ipopt driver.  `bash setup.sh` runs this; by hand:
-#   make -j2                      -> bin/ipopt and bin/nlcheck
+#   make -j2                      -> bin/ipopt, bin/nlcheck and bin/ldltcheck
 #   make sanitize                 -> build-san/nlcheck and build-san/ipopt with ASan + UBSan (clang++)
 #   make fuzz                     -> build-fuzz/fuzz_reader (libFuzzer, clang++)
 CXX      ?= g++
 OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
-LDLIBS   ?= -lipopt
+LDLIBS   ?= -lipopt -lamd
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/main.cpp
+DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/ldlt.cpp src/ma27_abi.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
-all: bin/ipopt bin/nlcheck
+all: bin/ipopt bin/nlcheck bin/ldltcheck
 
 build/%.o: src/%.cpp $(HDRS)
 	@mkdir -p build
@@ -21,6 +21,10 @@ build/%.o: src/%.cpp $(HDRS)
 bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS) -o $@ $^ $(LDLIBS)
+
+bin/ldltcheck: build/ldlt.o build/ldltcheck.o
+	@mkdir -p bin
+	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

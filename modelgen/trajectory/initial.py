@@ -146,11 +146,12 @@ def _obstacle_repulsion(obs: ObstacleSpec, r: np.ndarray, positions: tuple[str, 
     return out
 
 
-def initial_duals(cset: SpaceTimeSet, corners: np.ndarray, time_cap: float = 50.0) -> np.ndarray:
+def initial_duals(cset: SpaceTimeSet, corners: np.ndarray, time_cap: float = 1.0) -> np.ndarray:
     """Duals (M × d) for relative vectors ``corners`` (n_corners × M × d), on the boundary of ``C°``.
 
     Starts from the best dual of the mean relative vector; with a free time component (vehicle
-    pairs) that component is then chosen on a grid to maximise the worst corner's ``yᵀz``.
+    pairs) that component is then chosen on a grid over ``[-time_cap, time_cap]`` to maximise
+    the worst corner's ``yᵀz``.
     """
     mean = corners.mean(axis=0)
     y = cset.best_dual(mean)

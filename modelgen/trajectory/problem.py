@@ -110,8 +110,17 @@ def initialise(prob: Problem, guesses: list[Trajectory]) -> None:
             np.column_stack(av.pair_relative(*_scaled_eval(ga, prob.zone.axes, pairs[:, 0] + oa, L, Tr),
                                              *_scaled_eval(gb, prob.zone.axes, pairs[:, 1] + ob, L, Tr)))
             for oa, ob in av.PAIR_CORNERS])
-        cap = min(50.0, prob.zone.dual_time_bound)
-        y.init = initial_duals(prob.zone.cset, corners, time_cap=cap)
+        y.init = initial_duals(prob.zone.cset, corners, time_cap=min(_time_cap(prob), prob.zone.dual_time_bound))
+
+
+def _time_cap(prob: Problem) -> float:
+    """Largest start value of a pair dual's time component: that of its spatial part, ``1/d``.
+
+    A larger time component adds nothing the initial point needs, and it starts Ipopt far out
+    along a direction in which the Lagrangian has no curvature: with a cap of 50, Table I case 3
+    took 436 iterations, with ``1/d`` (= 1 in the scaled units) 57, to the same optimum.
+    """
+    return prob.scaling.length / prob.scenario.separation.distance
 
 
 def _scaled_eval(g: Trajectory, axes: tuple[str, ...], idx: np.ndarray, L: float, Tr: float) -> tuple[list[np.ndarray], np.ndarray]:

@@ -23,10 +23,11 @@ from modelgen.trajectory.vehicles import MODELS, VehicleModel
 OBSTACLE_SHAPES = ("box", "disk", "ball", "polygon")
 ZONE_SHAPES = ("disk", "box")
 INITIAL_METHODS = ("straight", "potential")
-# MUMPS' automatic ordering switches to METIS on large avoidance problems, whose KKT systems it
-# orders badly (a 4-vehicle, 30-point ring: 88 s for three iterations against 1.6 s with AMF);
-# approximate minimum fill keeps small cases as they were and large ones tractable.
-IPOPT_DEFAULTS = {"mumps_pivot_order": 2}
+# The driver's sparse LDL^T (solver_bin/README.md): on these KKT systems MUMPS spends most of
+# its time in per-call overhead (Table I case 1: 0.1 s against 0.03 s; a 16-vehicle ring: 75 s
+# against 19 s).  With MUMPS (linear_solver=mumps), set mumps_pivot_order=2: its automatic
+# choice switches to METIS on large avoidance problems and orders them badly.
+IPOPT_DEFAULTS = {"linear_solver": "ldlt"}
 
 
 NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")

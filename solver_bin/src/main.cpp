@@ -16,6 +16,7 @@
 #include "IpIpoptApplication.hpp"
 #include "IpoptConfig.h"
 #include "expr.hpp"
+#include "ma27_abi.hpp"
 #include "nl_reader.hpp"
 #include "options.hpp"
 #include "sol_writer.hpp"
@@ -231,6 +232,10 @@ int main(int argc, char** argv) {
     res.obj = ev.obj_value();
   } else {
     Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+    if (opt.ldlt) {
+      register_ldlt_as_ma27();
+      if (!(opt.wantsol & 8)) std::printf("linear solver: ldlt (the driver's sparse LDL^T, run through Ipopt's MA27 interface)\n");
+    }
     // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
     std::string optfile = "ipopt.opt";
     DriverOptions passed = opt;

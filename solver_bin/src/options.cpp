@@ -77,6 +77,12 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
         return false;
       }
       opt.objno = static_cast<int>(w);
+    } else if (k == "linear_solver" && v == "ldlt") {
+      // the driver's own factorization, handed to Ipopt as its MA27 (see ma27_abi.hpp);
+      // MC19 scaling belongs to HSL and is not available with it
+      opt.ldlt = true;
+      opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
+      opt.ipopt.push_back({"linear_solver", "ma27"});
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
     } else {

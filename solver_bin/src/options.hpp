@@ -15,6 +15,7 @@ struct DriverOptions {
   bool wantsol_set = false;
   double max_wall_time = 0.0;   // seconds; 0 = no limit (enforced by the driver)
   int objno = 1;                // 1-based objective; 0 = none
+  bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
 

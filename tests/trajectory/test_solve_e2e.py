@@ -66,7 +66,10 @@ def test_fig3_waits_for_the_large_obstacle(tmp_path):
 
 
 def test_pruning_changes_no_solution(tmp_path):
-    """Interval pairs that can never overlap in time are dropped; the optimum is the same."""
+    """Interval pairs that can never overlap in time are dropped; the pruned optimum is separated on
+    the full problem's dense grid and as good. The two NLPs start Ipopt on different paths, and this
+    encounter has neighbouring local optima (a1 19.024 s or 19.034 s; objectives 2.4e-4 apart), so the
+    objectives are compared to 1e-5 relative, not to the last digit."""
     raw = tomllib.loads((resources.files("modelgen.scenarios") / "table1_case2.toml").read_text())
     for v in raw["vehicles"]:
         v["duration"] = [12.0, 24.0]
@@ -79,9 +82,9 @@ def test_pruning_changes_no_solution(tmp_path):
         assert code == 0
     pruned, full = results["--prune"], results["--no-prune"]
     assert pruned["n_cons"] < full["n_cons"]
-    assert pruned["objective"] == pytest.approx(full["objective"], abs=1e-6)
+    assert pruned["objective"] == pytest.approx(full["objective"], rel=1e-5)
     for name, t in full["finishing_times"].items():
-        assert pruned["finishing_times"][name] == pytest.approx(t, abs=1e-5)
+        assert pruned["finishing_times"][name] == pytest.approx(t, abs=0.02)
     assert pruned["min_separation_ratio"] >= 0.99
 
 

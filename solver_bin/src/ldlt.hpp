@@ -1,0 +1,65 @@
+// ldlt.hpp - a sparse symmetric indefinite LDL^T factorization for Ipopt's KKT systems.
+//
+// Ipopt needs, per iteration, one or a few factorizations of a symmetric indefinite matrix
+// of fixed pattern, the number of negative eigenvalues of each, and solves with it.  For
+// the small and medium systems of trajectory problems MUMPS spends most of its time in
+// per-call overhead (about 5x the arithmetic); this solver does only the arithmetic:
+//   - the ordering is approximate minimum degree (SuiteSparse AMD), adjusted so that a
+//     node whose diagonal is zero (a constraint row, a variable without curvature) is
+//     eliminated right after a neighbour of its own, which gives it a non-zero pivot;
+//   - the factorization is the up-looking sparse LDL^T with 1x1 pivots in that static
+//     order (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005);
+//   - the inertia is the sign count of D (Sylvester's law of inertia);
+//   - the matrix is equilibrated first (one pass of symmetric Ruiz scaling);
+//   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
+//     matrix and asks again.  When the pivot belongs to a node that had a non-zero diagonal
+//     when the order was chosen, the order is first recomputed with that node treated as a
+//     zero-diagonal one (at most kMaxReorders times per pattern).
+#pragma once
+#include <vector>
+
+namespace nlsolve {
+
+class SparseLDLT {
+ public:
+  // Pattern of the matrix: nz entries (row[k], col[k]), 0-based, either triangle, duplicates
+  // allowed (their values are summed).  Returns false if an index is out of range.
+  bool set_pattern(int n, int nz, const int* row, const int* col);
+
+  enum class Status { ok, singular };
+  // Factorizes the matrix with the entry values val[k] (in the order of set_pattern).
+  Status factor(const double* val);
+  // Negative eigenvalues of the last successful factorization.
+  int negatives() const { return negatives_; }
+  // Rank found by the last factorization (n when it succeeded).
+  int rank() const { return rank_; }
+  // Solves A x = b in place.
+  void solve(double* b) const;
+  // Entries of L of the current order (for statistics and tests).
+  long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
+
+ private:
+  void choose_order(const std::vector<char>& zero_diag);
+  void symbolic();
+  Status numeric(const double* val, int& bad_node);
+  void equilibrate();
+
+  int n_ = 0;
+  std::vector<int> row_, col_;            // the pattern, lower triangle (row >= col)
+  std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
+  std::vector<int> perm_, iperm_;         // new index k holds old node perm_[k]
+  std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
+  std::vector<int> parent_, lp_;          // elimination tree, column pointers of L
+  std::vector<int> li_;                   // row indices of L
+  std::vector<double> lx_, d_;            // values of L, diagonal D
+  std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
+  std::vector<double> scale_;             // S, in the new order
+  std::vector<char> zero_diag_;           // nodes the current order treats as zero-diagonal
+  int negatives_ = 0;
+  int rank_ = 0;
+  int reorders_ = 0;
+  std::vector<double> work_;              // dense scratch of the factorization (kept zero)
+  mutable std::vector<double> solve_work_;  // dense scratch of solve()
+};
+
+}  // namespace nlsolve

@@ -1,0 +1,42 @@
+// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:  ldltcheck < matrix
+//
+// Input (whitespace separated): n nz, then nz lines "row col value" (0-based), then n
+// right-hand-side values.  Output: "singular rank" or "ok negatives factor_entries"
+// followed by the n solution values, one per line.
+#include <cstdio>
+#include <vector>
+
+#include "ldlt.hpp"
+
+int main() {
+  int n = 0, nz = 0;
+  if (std::scanf("%d %d", &n, &nz) != 2 || n < 1 || nz < 0) {
+    std::fprintf(stderr, "ldltcheck: expected 'n nz' on the first line\n");
+    return 2;
+  }
+  std::vector<int> row(nz), col(nz);
+  std::vector<double> val(nz), b(n);
+  for (int k = 0; k < nz; ++k)
+    if (std::scanf("%d %d %lf", &row[k], &col[k], &val[k]) != 3) {
+      std::fprintf(stderr, "ldltcheck: entry %d: expected 'row col value'\n", k + 1);
+      return 2;
+    }
+  for (int i = 0; i < n; ++i)
+    if (std::scanf("%lf", &b[i]) != 1) {
+      std::fprintf(stderr, "ldltcheck: right-hand side %d missing\n", i + 1);
+      return 2;
+    }
+  nlsolve::SparseLDLT f;
+  if (!f.set_pattern(n, nz, row.data(), col.data())) {
+    std::fprintf(stderr, "ldltcheck: an index is out of range\n");
+    return 2;
+  }
+  if (f.factor(val.data()) != nlsolve::SparseLDLT::Status::ok) {
+    std::printf("singular %d\n", f.rank());
+    return 0;
+  }
+  f.solve(b.data());
+  std::printf("ok %d %ld\n", f.negatives(), f.factor_entries());
+  for (double x : b) std::printf("%.17g\n", x);
+  return 0;
+}

@@ -1,0 +1,167 @@
+"""The driver's sparse LDLᵀ (solver_bin/src/ldlt.cpp): alone through bin/ldltcheck against numpy on
+KKT-shaped matrices (solution, inertia, singularity, the zero-diagonal order), and inside Ipopt with
+``linear_solver=ldlt`` on the classic problems."""
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from problems import PROBLEMS
+from sb_common import FIXTURES, SOLVER_DIR, run, solve
+
+
+@pytest.fixture(scope="module")
+def ldltcheck(driver):
+    exe = SOLVER_DIR / "bin" / "ldltcheck"
+    assert exe.is_file()
+    return exe
+
+
+def factor(exe, rows, cols, vals, n, rhs):
+    """Run ldltcheck; returns ("ok", negatives, x) or ("singular", rank, None)."""
+    lines = [f"{n} {len(rows)}"] + [f"{int(r)} {int(c)} {float(v)!r}" for r, c, v in zip(rows, cols, vals)]
+    lines += [repr(float(b)) for b in rhs]
+    out = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    words = out.stdout.split()
+    if words[0] == "singular":
+        return "singular", int(words[1]), None
+    return "ok", int(words[1]), np.array([float(w) for w in words[3:]])
+
+
+def triplets(A, rng, duplicates=True):
+    """Entries of symmetric A as triplets from either triangle, some split into two summed parts."""
+    rows, cols, vals = [], [], []
+    for i, j in zip(*np.nonzero(np.tril(A) != 0)):
+        r, c = (i, j) if rng.random() < 0.5 else (j, i)
+        v = A[i, j]
+        if duplicates and rng.random() < 0.3:
+            part = rng.normal()
+            rows += [r, r]
+            cols += [c, c]
+            vals += [part, v - part]
+        else:
+            rows.append(r)
+            cols.append(c)
+            vals.append(v)
+    for i in range(len(A)):          # Ipopt always lists the diagonal, zero or not
+        if A[i, i] == 0:
+            rows.append(i)
+            cols.append(i)
+            vals.append(0.0)
+    return rows, cols, vals
+
+
+def kkt(rng, nx, m, density):
+    """[[H, Jᵀ], [J, 0]] with a random sparse indefinite H and a full-row-rank sparse J: the zero
+    diagonal of the multiplier rows is what the order has to work around."""
+    H = rng.normal(size=(nx, nx)) * (rng.random((nx, nx)) < density)
+    H = (H + H.T) / 2
+    np.fill_diagonal(H, rng.normal(size=nx))
+    J = rng.normal(size=(m, nx)) * (rng.random((m, nx)) < max(density, 2.0 / nx))
+    J[np.arange(m), rng.choice(nx, m, replace=False)] = 1.0 + rng.random(m)
+    return np.block([[H, J.T], [J, np.zeros((m, m))]])
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kkt_solution_and_inertia_match_numpy(ldltcheck, seed):
+    rng = np.random.default_rng(seed)
+    nx = int(rng.integers(2, 60))
+    m = int(rng.integers(1, nx))
+    A = kkt(rng, nx, m, density=rng.uniform(0.02, 0.3))
+    eig = np.linalg.eigvalsh(A)
+    if np.min(np.abs(eig)) < 1e-8 * np.max(np.abs(eig)):
+        pytest.skip("numerically singular draw")    # inertia would not be well defined
+    b = rng.normal(size=len(A))
+    status, neg, x = factor(ldltcheck, *triplets(A, rng), len(A), b)
+    assert status == "ok"
+    assert neg == int(np.sum(eig < 0))
+    assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(A, 1) * np.linalg.norm(x) + 1e-10
+
+
+def test_enough_kkt_draws_are_regular():
+    """The skip above must stay rare, or the test above checks little."""
+    regular = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        nx = int(rng.integers(2, 60))
+        m = int(rng.integers(1, nx))
+        eig = np.linalg.eigvalsh(kkt(rng, nx, m, density=rng.uniform(0.02, 0.3)))
+        regular += np.min(np.abs(eig)) >= 1e-8 * np.max(np.abs(eig))
+    assert regular >= 35
+
+
+def test_zero_diagonal_first_in_natural_order_is_delayed(ldltcheck):
+    """[[0, 1], [1, 1]] has a zero first pivot in any order that starts with node 0: the order must put
+    node 1 first (the plain up-looking factorization would divide by zero)."""
+    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 1.0], 2, [1.0, 3.0])
+    assert status == "ok" and neg == 1
+    assert x == pytest.approx([2.0, 1.0])
+
+
+def test_two_by_two_pivot_needed_is_reported_singular(ldltcheck):
+    """[[0, 1], [1, 0]] has no LDLᵀ with 1×1 pivots in any order.  The solver says "singular", and
+    Ipopt then adds δ_w to the Hessian block and -δ_c to the multiplier block, after which 1×1
+    pivots exist (a quasi-definite matrix factorizes in every order)."""
+    status, rank, _ = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 0.0], 2, [1.0, 1.0])
+    assert status == "singular"
+    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [1e-8, 1.0, -1e-8], 2, [1.0, 1.0])
+    assert status == "ok" and neg == 1
+    assert x == pytest.approx([1.0, 1.0], rel=1e-6)
+
+
+def test_pure_constraint_block_is_singular(ldltcheck):
+    """A multiplier row with no entries at all: the matrix is singular, and says so."""
+    A = np.array([[2.0, 0.0], [0.0, 0.0]])
+    status, rank, _ = factor(ldltcheck, [0, 1], [0, 1], [2.0, 0.0], 2, [1.0, 1.0])
+    assert status == "singular" and rank == np.linalg.matrix_rank(A)
+
+
+def test_cancelling_pivot_triggers_reorder(ldltcheck):
+    """A node whose diagonal is non-zero but whose pivot cancels exactly in the first order: the solver
+    re-orders with that node delayed and still factorizes the (regular) matrix."""
+    A = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]])   # pivot 2 is 1 - 1 = 0 after node 1
+    rng = np.random.default_rng(0)
+    b = np.array([1.0, 2.0, 3.0])
+    status, neg, x = factor(ldltcheck, *triplets(A, rng, duplicates=False), 3, b)
+    assert status == "ok"
+    assert neg == int(np.sum(np.linalg.eigvalsh(A) < 0))
+    assert A @ x == pytest.approx(b)
+
+
+def test_large_sparse_kkt(ldltcheck):
+    """Without pivoting for stability the solve loses some digits on a large indefinite matrix; one
+    step of iterative refinement (Ipopt does it on the whole KKT system) recovers them."""
+    rng = np.random.default_rng(7)
+    A = kkt(rng, 400, 250, density=0.01)
+    b = rng.normal(size=len(A))
+    entries = triplets(A, rng)
+    status, neg, x = factor(ldltcheck, *entries, len(A), b)
+    assert status == "ok"
+    assert neg == int(np.sum(np.linalg.eigvalsh(A) < 0))
+    assert np.linalg.norm(A @ x - b) <= 1e-5 * np.linalg.norm(b)
+    _, _, dx = factor(ldltcheck, *entries, len(A), b - A @ x)
+    assert np.linalg.norm(A @ (x + dx) - b) <= 1e-11 * np.linalg.norm(b)
+
+
+def test_index_out_of_range_is_refused(ldltcheck):
+    out = subprocess.run([str(ldltcheck)], input="2 1\n0 2 1.0\n1 1\n", capture_output=True, text=True)
+    assert out.returncode == 2 and "out of range" in out.stderr
+
+
+@pytest.mark.parametrize("prob", PROBLEMS, ids=[p.name for p in PROBLEMS])
+def test_classic_optimum_with_ldlt(driver, tmp_path, prob):
+    st, sol = solve(driver, FIXTURES / f"{prob.name}.nl", tmp_path, "tol=1e-10", "linear_solver=ldlt")
+    assert sol.solve_result_num == 0, sol.message
+    assert st["objective"] == pytest.approx(prob.f_star, rel=prob.rtol, abs=1e-6)
+
+
+def test_ldlt_is_announced_and_used(driver, tmp_path):
+    nl = tmp_path / "hs071.nl"
+    nl.write_bytes((FIXTURES / "hs071.nl").read_bytes())
+    r = run(driver, nl, "-AMPL", "linear_solver=ldlt")
+    assert r.returncode == 0, r.stderr
+    assert "linear solver: ldlt" in r.stdout and "running with linear solver ma27" in r.stdout
+    assert "EXIT: Optimal Solution Found." in r.stdout
