@@ -125,13 +125,13 @@ void SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
 void SparseLDLT::symbolic() {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
-  iperm_.assign(n, 0);
-  for (int k = 0; k < n; ++k) iperm_[perm_[k]] = k;
+  std::vector<int> iperm(n);
+  for (int k = 0; k < n; ++k) iperm[perm_[k]] = k;
   std::vector<int> count(n + 1, 0), order(nz);
-  for (int k = 0; k < nz; ++k) ++count[std::max(iperm_[row_[k]], iperm_[col_[k]]) + 1];
+  for (int k = 0; k < nz; ++k) ++count[std::max(iperm[row_[k]], iperm[col_[k]]) + 1];
   for (int j = 0; j < n; ++j) count[j + 1] += count[j];
   std::vector<int> next(count.begin(), count.end() - 1);
-  for (int k = 0; k < nz; ++k) order[next[std::max(iperm_[row_[k]], iperm_[col_[k]])]++] = k;
+  for (int k = 0; k < nz; ++k) order[next[std::max(iperm[row_[k]], iperm[col_[k]])]++] = k;
   std::vector<int> mark(n, -1), where(n, 0);
   cp_.assign(n + 1, 0);
   ci_.clear();
@@ -139,7 +139,7 @@ void SparseLDLT::symbolic() {
   for (int j = 0; j < n; ++j) {
     for (int q = count[j]; q < count[j + 1]; ++q) {
       int k = order[q];
-      int i = std::min(iperm_[row_[k]], iperm_[col_[k]]);
+      int i = std::min(iperm[row_[k]], iperm[col_[k]]);
       if (mark[i] != j) {
         mark[i] = j;
         where[i] = static_cast<int>(ci_.size());

@@ -47,7 +47,7 @@ class SparseLDLT {
   int n_ = 0;
   std::vector<int> row_, col_;            // the pattern, lower triangle (row >= col)
   std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
-  std::vector<int> perm_, iperm_;         // new index k holds old node perm_[k]
+  std::vector<int> perm_;                 // new index k holds old node perm_[k]
   std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
   std::vector<int> parent_, lp_;          // elimination tree, column pointers of L
   std::vector<int> li_;                   // row indices of L

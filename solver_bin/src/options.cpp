@@ -77,18 +77,19 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
         return false;
       }
       opt.objno = static_cast<int>(w);
-    } else if (k == "linear_solver" && v == "ldlt") {
-      // the driver's own factorization, handed to Ipopt as its MA27 (see ma27_abi.hpp);
-      // MC19 scaling belongs to HSL and is not available with it
-      opt.ldlt = true;
-      opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
-      opt.ipopt.push_back({"linear_solver", "ma27"});
+    } else if (k == "linear_solver") {
+      // ldlt: the driver's own factorization, handed to Ipopt as its MA27 (see ma27_abi.hpp);
+      // the last linear_solver word decides, as for every other option
+      opt.ldlt = v == "ldlt";
+      opt.ipopt.push_back({k, opt.ldlt ? "ma27" : v});
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
     } else {
       opt.ipopt.push_back({k, v});
     }
   }
+  // MC19 scaling belongs to HSL and is not there with ldlt; an explicit choice still wins
+  if (opt.ldlt) opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
   return true;
 }
 

@@ -65,14 +65,23 @@ def kkt(rng, nx, m, density):
     return np.block([[H, J.T], [J, np.zeros((m, m))]])
 
 
-@pytest.mark.parametrize("seed", range(40))
-def test_kkt_solution_and_inertia_match_numpy(ldltcheck, seed):
+def draw(seed):
+    """The random KKT matrix of one seed, with the generator to continue from."""
     rng = np.random.default_rng(seed)
     nx = int(rng.integers(2, 60))
     m = int(rng.integers(1, nx))
-    A = kkt(rng, nx, m, density=rng.uniform(0.02, 0.3))
+    return rng, kkt(rng, nx, m, density=rng.uniform(0.02, 0.3))
+
+
+def regular(eig):
+    return np.min(np.abs(eig)) >= 1e-8 * np.max(np.abs(eig))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kkt_solution_and_inertia_match_numpy(ldltcheck, seed):
+    rng, A = draw(seed)
     eig = np.linalg.eigvalsh(A)
-    if np.min(np.abs(eig)) < 1e-8 * np.max(np.abs(eig)):
+    if not regular(eig):
         pytest.skip("numerically singular draw")    # inertia would not be well defined
     b = rng.normal(size=len(A))
     status, neg, x = factor(ldltcheck, *triplets(A, rng), len(A), b)
@@ -83,14 +92,7 @@ def test_kkt_solution_and_inertia_match_numpy(ldltcheck, seed):
 
 def test_enough_kkt_draws_are_regular():
     """The skip above must stay rare, or the test above checks little."""
-    regular = 0
-    for seed in range(40):
-        rng = np.random.default_rng(seed)
-        nx = int(rng.integers(2, 60))
-        m = int(rng.integers(1, nx))
-        eig = np.linalg.eigvalsh(kkt(rng, nx, m, density=rng.uniform(0.02, 0.3)))
-        regular += np.min(np.abs(eig)) >= 1e-8 * np.max(np.abs(eig))
-    assert regular >= 35
+    assert sum(regular(np.linalg.eigvalsh(draw(seed)[1])) for seed in range(40)) >= 35
 
 
 def test_zero_diagonal_first_in_natural_order_is_delayed(ldltcheck):
@@ -164,4 +166,15 @@ def test_ldlt_is_announced_and_used(driver, tmp_path):
     r = run(driver, nl, "-AMPL", "linear_solver=ldlt")
     assert r.returncode == 0, r.stderr
     assert "linear solver: ldlt" in r.stdout and "running with linear solver ma27" in r.stdout
+    assert "EXIT: Optimal Solution Found." in r.stdout
+
+
+def test_last_linear_solver_word_wins(driver, tmp_path):
+    """ldlt first, mumps last (say from ipopt_options and the command line): MUMPS runs, and the
+    driver neither announces ldlt nor turns MC19 scaling off for it."""
+    nl = tmp_path / "hs071.nl"
+    nl.write_bytes((FIXTURES / "hs071.nl").read_bytes())
+    r = run(driver, nl, "-AMPL", "linear_solver=ldlt", "linear_solver=mumps")
+    assert r.returncode == 0, r.stderr
+    assert "linear solver: ldlt" not in r.stdout and "running with linear solver mumps" in r.stdout
     assert "EXIT: Optimal Solution Found." in r.stdout

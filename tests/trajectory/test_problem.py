@@ -97,6 +97,18 @@ def test_initial_duals_lie_in_the_polar_set():
         assert np.any(y.init != 0)
 
 
+def test_pair_duals_start_with_a_time_component_within_one_over_d():
+    """The time component starts no larger than the spatial part's bound 1/d (d scaled), and the
+    grid still uses that range where the spatial part alone cannot separate."""
+    s = sc.load("table1_case3")
+    prob = problem.build(s)
+    problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
+    cap = s.length / s.separation.distance
+    t = np.concatenate([y.init[:, -1] for y, _ in prob.pair_duals.values()])
+    assert np.max(np.abs(t)) <= cap + 1e-12
+    assert np.max(np.abs(t)) == pytest.approx(cap)
+
+
 def test_obstacle_duals_from_a_separated_guess_satisfy_the_constraints():
     s = sc.load("fig3_obstacles")
     prob = problem.build(s)
