@@ -9,18 +9,18 @@ IPOPT_INC ?= /usr/include/coin
 LDLIBS   ?= -lipopt -lamd
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/ldlt.cpp src/ma27_abi.cpp src/main.cpp
+DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/ma27_abi.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
 all: bin/ipopt bin/nlcheck bin/ldltcheck
 
 build/%.o: src/%.cpp $(HDRS)
 	@mkdir -p build
-	$(CXX) $(CXXFLAGS) -I$(IPOPT_INC) -DHAVE_CSTDDEF -c $< -o $@
+	$(CXX) $(CXXFLAGS) -pthread -I$(IPOPT_INC) -DHAVE_CSTDDEF -c $< -o $@
 
 bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ $(LDLIBS)
+	$(CXX) $(CXXFLAGS) -pthread -o $@ $^ $(LDLIBS)
 
 bin/ldltcheck: build/ldlt.o build/ldltcheck.o
 	@mkdir -p bin
@@ -38,7 +38,7 @@ build-san/nlcheck: $(CORE) src/nlcheck.cpp $(HDRS)
 # the whole driver (Ipopt itself is not instrumented)
 build-san/ipopt: $(CORE) $(DRV) $(HDRS)
 	@mkdir -p build-san
-	clang++ $(SANFLAGS) -I$(IPOPT_INC) -DHAVE_CSTDDEF -o $@ $(CORE) $(DRV) $(LDLIBS)
+	clang++ $(SANFLAGS) -pthread -I$(IPOPT_INC) -DHAVE_CSTDDEF -o $@ $(CORE) $(DRV) $(LDLIBS)
 
 fuzz: build-fuzz/fuzz_reader
 build-fuzz/fuzz_reader: $(CORE) fuzz/fuzz_reader.cpp $(HDRS)

@@ -3,15 +3,18 @@
 // Developer flags (not AMPL conventions, used by the tests and the benchmark):
 //   --eval-only     print {"n","m","f","g"} at the file's starting point as JSON and exit
 //   --stats=FILE    after the solve, write timings (read, set-up, evaluations, iterations) as JSON
-#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "IpIpoptApplication.hpp"
 #include "IpoptConfig.h"
@@ -21,6 +24,7 @@
 #include "options.hpp"
 #include "sol_writer.hpp"
 #include "tnlp.hpp"
+#include "watchdog.hpp"
 
 using namespace nlsolve;
 
@@ -28,9 +32,8 @@ namespace {
 
 const char* kDriver = "modelgen AMPL driver 0.1";
 
-double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+// Seconds the watchdog lets the main thread stop by itself before it writes the .sol.
+const double kStopGrace = 1.0;
 
 bool file_exists(const std::string& p) {
   std::ifstream f(p, std::ios::binary);
@@ -48,13 +51,9 @@ void json_num(std::ostream& os, double v) {
 }
 
 // solve_result_num and message for an Ipopt return status (codes of Ipopt's own AMPL driver).
-int result_code(const SolveResult& r, std::string& msg) {
+int result_code(Ipopt::SolverReturn status, std::string& msg) {
   using namespace Ipopt;
-  if (r.wall_time_hit) {
-    msg = "Maximum wall time exceeded.";
-    return 402;
-  }
-  switch (r.status) {
+  switch (status) {
     case SUCCESS: msg = "Optimal Solution Found"; return 0;
     case STOP_AT_ACCEPTABLE_POINT: msg = "Solved To Acceptable Level."; return 1;
     case FEASIBLE_POINT_FOUND: msg = "Found feasible point for square problem."; return 2;
@@ -86,6 +85,156 @@ int result_code_app(Ipopt::ApplicationReturnStatus s, std::string& msg) {
   }
 }
 
+// solve_result_num and message for a run stopped by max_wall_time or a signal.
+int stop_code(const StopState& stop, std::string& msg) {
+  if (stop.reason() == StopReason::wall_time) {
+    msg = "Maximum wall time exceeded.";
+    return 402;
+  }
+  int s = stop.signal_number();
+  msg = s == SIGINT ? "Stopped by the user (SIGINT)." : s == SIGTERM ? "Stopped by the user (SIGTERM)." : "Stopped by the user.";
+  return 403;
+}
+
+// solve_result_num and message once Ipopt has returned.
+int solve_code(const SolveResult& res, Ipopt::ApplicationReturnStatus rs, const StopState& stop,
+               std::string& msg) {
+  if (res.stopped != StopReason::none) return stop_code(stop, msg);
+  if (res.finalized) return result_code(res.status, msg);
+  return result_code_app(rs, msg);
+}
+
+std::string sol_message(const std::string& msg) {
+  return std::string("Ipopt ") + IPOPT_VERSION + " (" + kDriver + "): " + msg;
+}
+
+bool write_sol_file(const std::string& path, bool binary, const SolData& sd) {
+  return binary ? write_sol_binary(path, sd) : write_sol_text(path, sd);
+}
+
+// ipopt_zL_out and ipopt_zU_out in AMPL's signs (see ampl_zL, ampl_zU).
+std::vector<Suffix> bound_multiplier_suffixes(const SolveResult& res, double sign) {
+  std::vector<double> zl(res.z_L.size()), zu(res.z_U.size());
+  for (size_t j = 0; j < zl.size(); ++j) zl[j] = ampl_zL(res.z_L[j], sign);
+  for (size_t j = 0; j < zu.size(); ++j) zu[j] = ampl_zU(res.z_U[j], sign);
+  return {real_suffix("ipopt_zL_out", SUFFIX_VAR, zl), real_suffix("ipopt_zU_out", SUFFIX_VAR, zu)};
+}
+
+void print_normally(const std::string& text) {
+  std::fputs(text.c_str(), stdout);
+  std::fflush(stdout);
+}
+
+// For the watchdog: the main thread may hold stdout's lock (stuck inside a line of Ipopt's log),
+// so text goes after the buffered output only when the lock is free, else straight to the fd.
+void print_without_waiting(const std::string& text) {
+  if (ftrylockfile(stdout) == 0) {
+    print_normally(text);
+    funlockfile(stdout);
+  } else {
+    ssize_t r = write(STDOUT_FILENO, text.data(), text.size());
+    (void)r;
+  }
+}
+
+// The .sol of a run stopped before Ipopt reported a point: the last point with the stop's code.
+// Returns the exit status.
+int write_stopped_sol(const LastPoint& last, const StopState& stop, const std::string& solpath,
+                      int wantsol, void (*print)(const std::string&)) {
+  bool binary = false;
+  SolData sd = last.snapshot(binary);
+  std::string msg;
+  sd.solve_result_num = stop_code(stop, msg);
+  sd.message = sol_message(msg);
+  if (!write_sol_file(solpath, binary, sd)) {
+    std::string e = "ipopt: cannot write " + solpath + ": " + std::strerror(errno) + "\n";
+    ssize_t r = write(STDERR_FILENO, e.data(), e.size());
+    (void)r;
+    return 1;
+  }
+  if (!(wantsol & 8)) print("\n" + sd.message + "\n");
+  return 0;
+}
+
+// Makes the main thread the only writer of the .sol; if the watchdog already is, this waits
+// for it to end the process.
+void claim_sol(StopState& stop, Watchdog& watchdog) {
+  if (!stop.claim_sol()) watchdog.finish();
+}
+
+// --eval-only: sizes, f and g at the file's starting point (x segment, zeros elsewhere) as JSON.
+void print_eval_at_x0(const Problem& P, Evaluator& ev, int objno, double t_read, double t_setup) {
+  ev.set_x(P.x0.data());
+  std::vector<double> g(P.m);
+  ev.con_values(g.data());
+  std::ostringstream os;
+  os << "{\"n\": " << P.n << ", \"m\": " << P.m << ", \"nobj\": " << P.nobj << ", \"f\": ";
+  if (objno >= 0) json_num(os, ev.obj_value());
+  else os << "null";
+  os << ", \"g\": [";
+  for (int i = 0; i < P.m; ++i) {
+    if (i) os << ", ";
+    json_num(os, g[i]);
+  }
+  os << "], \"nnz_jac\": " << ev.jac_row().size() << ", \"nnz_hess\": " << ev.hess_row().size()
+     << ", \"t_read\": " << t_read << ", \"t_setup\": " << t_setup << "}";
+  std::printf("%s\n", os.str().c_str());
+}
+
+// --stats=FILE: the timings and counts of the run as JSON.
+void write_stats(const std::string& path, double t_read, double t_setup, double t_solve,
+                 const EvalStats& st, const Evaluator& ev, int code, double objective) {
+  std::ofstream os(path);
+  os << "{\"t_read\": " << t_read << ", \"t_setup\": " << t_setup << ", \"t_solve\": " << t_solve
+     << ", \"iterations\": " << st.iterations << ", \"t_eval\": " << st.total()
+     << ", \"t_f\": " << st.t_f << ", \"t_g\": " << st.t_g << ", \"t_grad\": " << st.t_grad
+     << ", \"t_jac\": " << st.t_jac << ", \"t_hess\": " << st.t_hess << ", \"n_f\": " << st.n_f
+     << ", \"n_g\": " << st.n_g << ", \"n_grad\": " << st.n_grad << ", \"n_jac\": " << st.n_jac
+     << ", \"n_hess\": " << st.n_hess << ", \"nnz_jac\": " << ev.jac_row().size()
+     << ", \"nnz_hess\": " << ev.hess_row().size() << ", \"tape_nodes\": " << ev.tape_nodes()
+     << ", \"terms\": " << ev.n_terms() << ", \"solve_result_num\": " << code << ", \"objective\": ";
+  json_num(os, objective);
+  os << "}\n";
+}
+
+// Ipopt with the driver's options and the option file on the problem; fills res, st and rs.
+// Returns false, with a message on stderr, when the options are rejected.
+bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions& opt, StopState& stop,
+               LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  if (opt.ldlt) {
+    register_ldlt_as_ma27();
+    if (!(opt.wantsol & 8)) std::printf("linear solver: ldlt (the driver's sparse LDL^T, run through Ipopt's MA27 interface)\n");
+  }
+  // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
+  std::string optfile = "ipopt.opt";
+  DriverOptions passed = opt;
+  passed.ipopt.clear();
+  for (auto& kv : opt.ipopt) {
+    if (kv.first == "option_file_name") optfile = kv.second;
+    else passed.ipopt.push_back(kv);
+  }
+  std::string err;
+  if (!apply_ipopt_options(*app, passed, err)) {
+    std::fprintf(stderr, "ipopt: %s\n", err.c_str());
+    return false;
+  }
+  if (app->Initialize(optfile) != Ipopt::Solve_Succeeded) {
+    std::fprintf(stderr, "ipopt: error in the options (file %s or arguments)\n", optfile.c_str());
+    return false;
+  }
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new NlTNLP(P, ev, sign, stop, last, st, res);
+  try {
+    rs = app->OptimizeTNLP(tnlp);
+  } catch (std::exception& e) {
+    std::fprintf(stderr, "ipopt: exception: %s\n", e.what());
+    rs = Ipopt::Unrecoverable_Exception;
+  } catch (...) {
+    rs = Ipopt::Unrecoverable_Exception;
+  }
+  return true;
+}
+
 void usage() {
   std::fprintf(stderr,
                "usage: ipopt stub[.nl] [-AMPL] [-o file.sol] [key=value ...]\n"
@@ -96,6 +245,7 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const double t_start = steady_seconds();   // max_wall_time counts from the start of the process
   std::string stub, solpath;
   bool ampl = false, eval_only = false;
   std::string stats_path;
@@ -157,10 +307,25 @@ int main(int argc, char** argv) {
     }
   }
 
-  double t0 = now();
+  // Signals and max_wall_time are watched from here on (not with --eval-only, which writes no .sol).
+  const int objno = opt.objno - 1;   // 0-based, -1 = none
+  StopState stop;
+  LastPoint last;
+  std::unique_ptr<Watchdog> watchdog;
+  if (!eval_only) {
+    const double deadline = opt.max_wall_time > 0 ? t_start + opt.max_wall_time : 0.0;
+    const int wantsol = opt.wantsol;
+    watchdog.reset(new Watchdog(stop, deadline, kStopGrace, [&last, &stop, solpath, wantsol] {
+      return write_stopped_sol(last, stop, solpath, wantsol, print_without_waiting);
+    }));
+  }
+
+  double t0 = steady_seconds();
   Problem P;
   try {
-    P = read_nl_file(nlpath);
+    P = read_nl_file(nlpath, [&last, objno](const Problem& header) {
+      last.set_problem(header, header.nobj > 0 ? objno : -1);
+    });
   } catch (const NlError& e) {
     std::fprintf(stderr, "ipopt: %s\n", e.what());
     return 2;
@@ -171,38 +336,31 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "ipopt: %s: %s\n", nlpath.c_str(), e.what());
     return 2;
   }
-  double t_read = now() - t0;
+  double t_read = steady_seconds() - t0;
 
-  int objno = opt.objno - 1;   // 0-based, -1 = none
-  if (P.nobj == 0) objno = -1;
-  if (objno >= P.nobj) {
+  const int used_objno = P.nobj == 0 ? -1 : objno;
+  if (used_objno >= P.nobj) {
     std::fprintf(stderr, "ipopt: objno=%d but %s has %d objectives\n", opt.objno, nlpath.c_str(), P.nobj);
     return 1;
   }
-  t0 = now();
-  Evaluator ev(P, objno);
-  double t_setup = now() - t0;
+  last.set_problem(P, used_objno);
+  // A checkpoint between phases that finds a stop request ends the run with the last point.
+  auto stop_here = [&] {
+    claim_sol(stop, *watchdog);
+    return write_stopped_sol(last, stop, solpath, opt.wantsol, print_normally);
+  };
+  if (stop.requested()) return stop_here();
+  t0 = steady_seconds();
+  Evaluator ev(P, used_objno);
+  double t_setup = steady_seconds() - t0;
 
   if (eval_only) {
-    ev.set_x(P.x0.data());
-    std::vector<double> g(P.m);
-    ev.con_values(g.data());
-    std::ostringstream os;
-    os << "{\"n\": " << P.n << ", \"m\": " << P.m << ", \"nobj\": " << P.nobj << ", \"f\": ";
-    if (objno >= 0) json_num(os, ev.obj_value());
-    else os << "null";
-    os << ", \"g\": [";
-    for (int i = 0; i < P.m; ++i) {
-      if (i) os << ", ";
-      json_num(os, g[i]);
-    }
-    os << "], \"nnz_jac\": " << ev.jac_row().size() << ", \"nnz_hess\": " << ev.hess_row().size()
-       << ", \"t_read\": " << t_read << ", \"t_setup\": " << t_setup << "}";
-    std::printf("%s\n", os.str().c_str());
+    print_eval_at_x0(P, ev, used_objno, t_read, t_setup);
     return 0;
   }
+  if (stop.requested()) return stop_here();
 
-  const double sign = (objno >= 0 && P.obj_sense[objno] == 1) ? -1.0 : 1.0;
+  const double sign = (used_objno >= 0 && P.obj_sense[used_objno] == 1) ? -1.0 : 1.0;
   SolveResult res;
   EvalStats st;
   std::string msg;
@@ -231,64 +389,27 @@ int main(int argc, char** argv) {
     res.lambda.assign(P.m, 0.0);
     res.obj = ev.obj_value();
   } else {
-    Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-    if (opt.ldlt) {
-      register_ldlt_as_ma27();
-      if (!(opt.wantsol & 8)) std::printf("linear solver: ldlt (the driver's sparse LDL^T, run through Ipopt's MA27 interface)\n");
-    }
-    // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
-    std::string optfile = "ipopt.opt";
-    DriverOptions passed = opt;
-    passed.ipopt.clear();
-    for (auto& kv : opt.ipopt) {
-      if (kv.first == "option_file_name") optfile = kv.second;
-      else passed.ipopt.push_back(kv);
-    }
-    if (!apply_ipopt_options(*app, passed, err)) {
-      std::fprintf(stderr, "ipopt: %s\n", err.c_str());
-      return 1;
-    }
-    Ipopt::ApplicationReturnStatus st0 = app->Initialize(optfile);
-    if (st0 != Ipopt::Solve_Succeeded) {
-      std::fprintf(stderr, "ipopt: error in the options (file %s or arguments)\n", optfile.c_str());
-      return 1;
-    }
-    Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new NlTNLP(P, ev, sign, opt.max_wall_time, st, res);
-    double ts = now();
     Ipopt::ApplicationReturnStatus rs;
-    try {
-      rs = app->OptimizeTNLP(tnlp);
-    } catch (std::exception& e) {
-      std::fprintf(stderr, "ipopt: exception: %s\n", e.what());
-      rs = Ipopt::Unrecoverable_Exception;
-    } catch (...) {
-      rs = Ipopt::Unrecoverable_Exception;
-    }
-    t_solve = now() - ts;
-    if (res.finalized) {
-      code = result_code(res, msg);
-    } else {
-      code = result_code_app(rs, msg);
-      res.x = P.x0;
+    double ts = steady_seconds();
+    if (!run_ipopt(P, ev, sign, opt, stop, last, st, res, rs)) return 1;
+    t_solve = steady_seconds() - ts;
+    code = solve_code(res, rs, stop, msg);
+    if (!res.finalized) {
+      bool binary = false;
+      res.x = res.stopped != StopReason::none ? last.snapshot(binary).primals : P.x0;
       res.lambda.assign(P.m, 0.0);
     }
   }
 
   // .sol
-  SolData sd;
-  sd.message = std::string("Ipopt ") + IPOPT_VERSION + " (" + kDriver + "): " + msg;
-  sd.options = P.ampl_options;
-  sd.has_vbtol = P.has_vbtol;
-  sd.vbtol = P.vbtol;
-  sd.ncon = P.m;
-  sd.nvar = P.n;
-  sd.duals.resize(P.m);
-  for (int i = 0; i < P.m; ++i) sd.duals[i] = -sign * res.lambda[i];   // AMPL sign convention
+  SolData sd = sol_skeleton(P, used_objno);
+  sd.message = sol_message(msg);
+  for (int i = 0; i < P.m; ++i) sd.duals[i] = ampl_dual(res.lambda[i], sign);
   sd.primals = res.x;
-  sd.objno = objno >= 0 ? objno : 0;   // 0-based objective index, as ASL writes it
   sd.solve_result_num = code;
-  bool ok = P.binary ? write_sol_binary(solpath, sd) : write_sol_text(solpath, sd);
-  if (!ok) {
+  if (res.has_bound_multipliers) sd.suffixes = bound_multiplier_suffixes(res, sign);
+  claim_sol(stop, *watchdog);
+  if (!write_sol_file(solpath, P.binary, sd)) {
     std::fprintf(stderr, "ipopt: cannot write %s: %s\n", solpath.c_str(), std::strerror(errno));
     return 1;
   }
@@ -306,18 +427,6 @@ int main(int argc, char** argv) {
     for (int i = 0; i < P.m; ++i) std::printf("dual[%d] = %.17g\n", i, sd.duals[i]);
   std::fflush(stdout);
 
-  if (!stats_path.empty()) {
-    std::ofstream os(stats_path);
-    os << "{\"t_read\": " << t_read << ", \"t_setup\": " << t_setup << ", \"t_solve\": " << t_solve
-       << ", \"iterations\": " << st.iterations << ", \"t_eval\": " << st.total()
-       << ", \"t_f\": " << st.t_f << ", \"t_g\": " << st.t_g << ", \"t_grad\": " << st.t_grad
-       << ", \"t_jac\": " << st.t_jac << ", \"t_hess\": " << st.t_hess << ", \"n_f\": " << st.n_f
-       << ", \"n_g\": " << st.n_g << ", \"n_grad\": " << st.n_grad << ", \"n_jac\": " << st.n_jac
-       << ", \"n_hess\": " << st.n_hess << ", \"nnz_jac\": " << ev.jac_row().size()
-       << ", \"nnz_hess\": " << ev.hess_row().size() << ", \"tape_nodes\": " << ev.tape_nodes()
-       << ", \"terms\": " << ev.n_terms() << ", \"solve_result_num\": " << code << ", \"objective\": ";
-    json_num(os, res.obj);
-    os << "}\n";
-  }
+  if (!stats_path.empty()) write_stats(stats_path, t_read, t_setup, t_solve, st, ev, code, res.obj);
   return 0;
 }

@@ -8,6 +8,7 @@
 // tree is built with an explicit stack, so hostile input cannot overflow the C++ stack.
 #include "nl_reader.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -130,12 +131,13 @@ const double kInf = std::numeric_limits<double>::infinity();
 
 class Reader {
  public:
-  Reader(const std::string& name, const char* data, size_t size)
-      : name_(name), p_(data), n_(size) {}
+  Reader(const std::string& name, const char* data, size_t size, const HeaderCallback& on_header)
+      : name_(name), p_(data), n_(size), on_header_(on_header) {}
 
   Problem read() {
     prob_.path = name_;
     read_header();
+    if (on_header_) on_header_(prob_);
     read_segments();
     check_complete();
     return std::move(prob_);
@@ -145,6 +147,7 @@ class Reader {
   std::string name_;
   const char* p_;
   size_t n_;
+  const HeaderCallback& on_header_;
   size_t pos_ = 0;         // text: start of the next unread line; binary: next byte
   bool binary_ = false;
   bool swap_ = false;
@@ -591,6 +594,42 @@ class Reader {
     }
   }
 
+  // An S segment: "S<kind> <count> <name>" then count "index value" lines (binary: the name
+  // as a length and its bytes).  Integer values are kept as doubles.
+  Suffix read_suffix() {
+    const Problem& P = prob_;
+    Suffix s;
+    long kind = get_int();
+    if (kind < 0 || kind > 15) fail("bad suffix kind");
+    s.kind = static_cast<int>(kind);
+    const long targets[4] = {P.n, P.m, P.nobj, 1};
+    const long ntargets = targets[kind & SUFFIX_TARGET];
+    long cnt = get_count("suffix entry count", 2147483000L);
+    if (binary_) {
+      long len = get_count("suffix name length", 1 << 20);
+      need(len);
+      s.name.assign(p_ + pos_, len);
+      pos_ += len;
+    } else {
+      skip_blanks();
+      s.name.assign(cur_, eol_);
+      cur_ = eol_;
+    }
+    if (s.name.empty()) fail("suffix without a name");
+    s.index.reserve(std::min(cnt, ntargets));
+    s.value.reserve(std::min(cnt, ntargets));
+    for (long k = 0; k < cnt; ++k) {
+      begin_rec();
+      long i = get_int();
+      double v = (kind & SUFFIX_REAL) ? get_real() : static_cast<double>(get_int());
+      end_rec();
+      if (i < 0 || i >= ntargets) fail("suffix index out of range");
+      s.index.push_back(static_cast<int>(i));
+      s.value.push_back(v);
+    }
+    return s;
+  }
+
   void read_segments() {
     Problem& P = prob_;
     std::vector<char> seen_c(P.m, 0), seen_o(P.nobj, 0), seen_j(P.m, 0), seen_g(P.nobj, 0);
@@ -730,33 +769,10 @@ class Reader {
           }
           break;
         }
-        case 'S': {
+        case 'S':
           seg_ = "S segment";
-          long kind = get_int();
-          long cnt = get_count("suffix entry count", 2147483000L);
-          std::string sname;
-          if (binary_) {
-            long len = get_count("suffix name length", 1 << 20);
-            need(len);
-            sname.assign(p_ + pos_, len);
-            pos_ += len;
-          } else {
-            skip_blanks();
-            sname = printable(cur_, eol_);
-            cur_ = eol_;
-          }
-          if (kind < 0 || kind > 15) fail("bad suffix kind");
-          long lim[4] = {P.n, P.m, P.nobj, 1};
-          for (long k = 0; k < cnt; ++k) {
-            begin_rec();
-            long i = get_int();
-            if (kind & 4) get_real();
-            else get_int();
-            end_rec();
-            if (i < 0 || i >= lim[kind & 3]) fail("suffix index out of range");
-          }
-          break;   // suffixes are read and ignored
-        }
+          P.suffixes.push_back(read_suffix());
+          break;
         case 'F':
           fail("imported functions are not supported");
         case 'L':
@@ -798,12 +814,13 @@ class Reader {
 
 }  // namespace
 
-Problem read_nl_buffer(const std::string& name, const char* data, size_t size) {
-  Reader r(name, data, size);
+Problem read_nl_buffer(const std::string& name, const char* data, size_t size,
+                       const HeaderCallback& on_header) {
+  Reader r(name, data, size, on_header);
   return r.read();
 }
 
-Problem read_nl_file(const std::string& path) {
+Problem read_nl_file(const std::string& path, const HeaderCallback& on_header) {
   struct stat sb;
   if (stat(path.c_str(), &sb) != 0) throw NlError(path + ": cannot open file: " + std::strerror(errno));
   if (!S_ISREG(sb.st_mode)) throw NlError(path + ": not a regular file");
@@ -815,7 +832,7 @@ Problem read_nl_file(const std::string& path) {
   bool err = std::ferror(f);
   std::fclose(f);
   if (err || got != data.size()) throw NlError(path + ": read error");
-  return read_nl_buffer(path, data.data(), data.size());
+  return read_nl_buffer(path, data.data(), data.size(), on_header);
 }
 
 }  // namespace nlsolve

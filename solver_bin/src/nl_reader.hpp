@@ -1,5 +1,6 @@
 // nl_reader.hpp - reads AMPL .nl files (text "g" and binary "b") into a Problem.
 #pragma once
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -14,12 +15,17 @@ class NlError : public std::runtime_error {
   explicit NlError(const std::string& msg) : std::runtime_error(msg) {}
 };
 
+// Called once the header is read, before the body: the counts, options and format are known
+// and the bounds, x0 and y0 hold their defaults.
+using HeaderCallback = std::function<void(const Problem&)>;
+
 // Reads `path` (which must exist).  Refuses integer variables, logical and complementarity
 // constraints, imported functions and non-smooth operators with a clear NlError.
-Problem read_nl_file(const std::string& path);
+Problem read_nl_file(const std::string& path, const HeaderCallback& on_header = nullptr);
 
 // Reads from memory; `name` is used in messages (the fuzz target and tests use this).
-Problem read_nl_buffer(const std::string& name, const char* data, size_t size);
+Problem read_nl_buffer(const std::string& name, const char* data, size_t size,
+                       const HeaderCallback& on_header = nullptr);
 
 // Name of an AMPL opcode (for messages), e.g. "sin"; "" when unknown.
 const char* opcode_name(int op);

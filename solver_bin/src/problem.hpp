@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "suffix.hpp"
+
 namespace nlsolve {
 
 enum : int { OP_NUM = 80, OP_VAR = 82 };
@@ -61,6 +63,7 @@ struct Problem {
   std::vector<int> obj_sense;           // 0 minimise, 1 maximise
   std::vector<std::vector<LinTerm>> con_lin, obj_lin;   // J and G segments
   std::vector<DefVar> defvars;          // index i - n
+  std::vector<Suffix> suffixes;         // every S segment, in file order
   ExprPool pool;
 };
 

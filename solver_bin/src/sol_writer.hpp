@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "suffix.hpp"
+
 namespace nlsolve {
 
 struct SolData {
@@ -15,6 +17,7 @@ struct SolData {
   std::vector<double> primals;    // length nvar (or empty)
   int objno = 0;                  // 0-based index of the objective used (0 when there is none)
   int solve_result_num = 0;
+  std::vector<Suffix> suffixes;   // written after the objno line, as AMPL's library does
 };
 
 // Both write to path+".tmp" and rename, so a crash never leaves a partial .sol behind.

@@ -1,6 +1,7 @@
 // tnlp.cpp - see tnlp.hpp.  Each method only translates between Ipopt and the Evaluator.
 #include "tnlp.hpp"
 
+#include <chrono>
 #include <cmath>
 
 namespace nlsolve {
@@ -20,23 +21,27 @@ struct Timer {
 };
 const double kBig = 1e20;   // Ipopt treats |bound| >= 1e19 as infinite
 double clip(double b) { return b > kBig ? kBig : (b < -kBig ? -kBig : b); }
+
+// After a stop request evaluations go on this long, so that Ipopt can end the iteration and stop
+// in intermediate_callback with its iterate and multipliers; only a longer iteration (a long line
+// search, the restoration phase) is cut short by refusing evaluations.
+const double kEvalRefusalDelay = 0.3;
 }  // namespace
 
-NlTNLP::NlTNLP(const Problem& p, Evaluator& ev, double sign, double max_wall_time, EvalStats& st,
-               SolveResult& res)
-    : p_(p), ev_(ev), sign_(sign), wall_(max_wall_time), st_(st), res_(res),
-      t0_(std::chrono::steady_clock::now()) {}
+NlTNLP::NlTNLP(const Problem& p, Evaluator& ev, double sign, StopState& stop, LastPoint& last,
+               EvalStats& st, SolveResult& res)
+    : p_(p), ev_(ev), sign_(sign), stop_(stop), last_(last), st_(st), res_(res), duals_(p.m) {}
 
-bool NlTNLP::out_of_time() {
-  if (wall_ <= 0) return false;
-  double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
-  if (el > wall_) res_.wall_time_hit = true;
-  return res_.wall_time_hit;
+bool NlTNLP::must_stop(double delay) {
+  if (!stop_.requested() || stop_.seconds_since_request() < delay) return false;
+  res_.stopped = stop_.reason();
+  return true;
 }
 
 void NlTNLP::point(const Number* x, bool new_x) {
   if (new_x || !have_x_) {
     ev_.set_x(x);
+    last_.set_primal(x);
     have_x_ = true;
   }
 }
@@ -67,16 +72,25 @@ bool NlTNLP::get_starting_point(Index n, bool init_x, Number* x, bool init_z, Nu
                                 Number* z_U, Index m, bool init_lambda, Number* lambda) {
   if (init_x)
     for (Index j = 0; j < n; ++j) x[j] = p_.x0[j];
-  if (init_z)
-    for (Index j = 0; j < n; ++j) z_L[j] = z_U[j] = 0.0;
+  if (init_z) initial_bound_multipliers(z_L, z_U);
   if (init_lambda)   // .nl duals are in AMPL's sign convention (see README)
-    for (Index i = 0; i < m; ++i) lambda[i] = -sign_ * p_.y0[i];
+    for (Index i = 0; i < m; ++i) lambda[i] = ampl_dual(p_.y0[i], sign_);
   return true;
+}
+
+// From the ipopt_zL_in / ipopt_zU_in variable suffixes (0 where they list nothing).
+void NlTNLP::initial_bound_multipliers(Number* z_L, Number* z_U) const {
+  std::vector<double> zl = dense_values(find_suffix(p_.suffixes, "ipopt_zL_in", SUFFIX_VAR), p_.n);
+  std::vector<double> zu = dense_values(find_suffix(p_.suffixes, "ipopt_zU_in", SUFFIX_VAR), p_.n);
+  for (int j = 0; j < p_.n; ++j) {
+    z_L[j] = ampl_zL(zl[j], sign_);
+    z_U[j] = ampl_zU(zu[j], sign_);
+  }
 }
 
 bool NlTNLP::eval_f(Index, const Number* x, bool new_x, Number& obj_value) {
   Timer t(st_.t_f, st_.n_f);
-  if (out_of_time()) return false;   // makes Ipopt stop soon even inside a long line search
+  if (must_stop(kEvalRefusalDelay)) return false;   // ends a long line search too
   point(x, new_x);
   obj_value = sign_ * ev_.obj_value();
   return std::isfinite(obj_value);
@@ -93,7 +107,7 @@ bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
 
 bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index m, Number* g) {
   Timer t(st_.t_g, st_.n_g);
-  if (out_of_time()) return false;
+  if (must_stop(kEvalRefusalDelay)) return false;
   point(x, new_x);
   ev_.con_values(g);
   for (Index i = 0; i < m; ++i)   // a domain error (log of a negative, ...) is an evaluation error
@@ -132,6 +146,8 @@ bool NlTNLP::eval_h(Index, const Number* x, bool new_x, Number obj_factor, Index
   }
   Timer t(st_.t_hess, st_.n_hess);
   point(x, new_x);
+  for (size_t i = 0; i < duals_.size(); ++i) duals_[i] = ampl_dual(lambda[i], sign_);
+  last_.set_duals(duals_.data());
   ev_.hess_values(sign_ * obj_factor, lambda, values);
   return true;
 }
@@ -140,16 +156,21 @@ bool NlTNLP::intermediate_callback(AlgorithmMode, Index iter, Number, Number, Nu
                                    Number, Number, Number, Number, Index, const IpoptData*,
                                    IpoptCalculatedQuantities*) {
   st_.iterations = iter;
-  return !out_of_time();
+  return !must_stop(0.0);
 }
 
-void NlTNLP::finalize_solution(SolverReturn status, Index n, const Number* x, const Number*,
-                               const Number*, Index m, const Number*, const Number* lambda,
+void NlTNLP::finalize_solution(SolverReturn status, Index n, const Number* x, const Number* z_L,
+                               const Number* z_U, Index m, const Number*, const Number* lambda,
                                Number obj_value, const IpoptData*, IpoptCalculatedQuantities*) {
   res_.finalized = true;
   res_.status = status;
   res_.x.assign(x, x + n);
   res_.lambda.assign(lambda, lambda + m);
+  res_.has_bound_multipliers = z_L && z_U;
+  if (res_.has_bound_multipliers) {
+    res_.z_L.assign(z_L, z_L + n);
+    res_.z_U.assign(z_U, z_U + n);
+  }
   res_.obj = sign_ * obj_value;
 }
 

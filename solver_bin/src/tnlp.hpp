@@ -1,13 +1,20 @@
 // tnlp.hpp - the Ipopt TNLP: thin methods that hand over to the Evaluator.
 #pragma once
-#include <chrono>
 #include <vector>
 
 #include "IpTNLP.hpp"
 #include "expr.hpp"
 #include "problem.hpp"
+#include "watchdog.hpp"
 
 namespace nlsolve {
+
+// AMPL's signs for multipliers, those of Ipopt's own AMPL driver (AmplTNLP).  sign is +1 when
+// minimising and -1 when maximising (Ipopt minimises sign * f), so sign * sign = 1 and each
+// conversion is its own inverse.
+inline double ampl_dual(double lambda, double sign) { return -sign * lambda; }   // constraint dual
+inline double ampl_zL(double z_L, double sign) { return sign * z_L; }            // ipopt_zL_out/_in
+inline double ampl_zU(double z_U, double sign) { return -sign * z_U; }           // ipopt_zU_out/_in
 
 struct EvalStats {
   double t_f = 0, t_g = 0, t_grad = 0, t_jac = 0, t_hess = 0;
@@ -19,16 +26,19 @@ struct EvalStats {
 struct SolveResult {
   bool finalized = false;
   Ipopt::SolverReturn status = Ipopt::UNASSIGNED;
-  bool wall_time_hit = false;
-  std::vector<double> x, lambda;   // Ipopt's multipliers (Ipopt sign)
-  double obj = 0;                  // in the file's sense
+  StopReason stopped = StopReason::none;   // a stop request a callback obeyed
+  std::vector<double> x, lambda;           // Ipopt's multipliers (Ipopt sign)
+  bool has_bound_multipliers = false;
+  std::vector<double> z_L, z_U;            // Ipopt's bound multipliers (Ipopt sign, >= 0)
+  double obj = 0;                          // in the file's sense
 };
 
 class NlTNLP : public Ipopt::TNLP {
  public:
-  // sign: +1 minimise, -1 maximise (Ipopt always minimises sign * f).
-  NlTNLP(const Problem& p, Evaluator& ev, double sign, double max_wall_time, EvalStats& st,
-         SolveResult& res);
+  // sign: +1 minimise, -1 maximise (Ipopt always minimises sign * f).  The callbacks refuse to
+  // go on once `stop` is requested, and record every point they see in `last`.
+  NlTNLP(const Problem& p, Evaluator& ev, double sign, StopState& stop, LastPoint& last,
+         EvalStats& st, SolveResult& res);
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
                     Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override;
@@ -60,15 +70,17 @@ class NlTNLP : public Ipopt::TNLP {
 
  private:
   void point(const Ipopt::Number* x, bool new_x);
-  bool out_of_time();   // max_wall_time passed (sets res_.wall_time_hit)
+  bool must_stop(double delay);   // a stop was requested `delay` seconds ago (recorded in res_.stopped)
+  void initial_bound_multipliers(Ipopt::Number* z_L, Ipopt::Number* z_U) const;
   const Problem& p_;
   Evaluator& ev_;
   double sign_;
-  double wall_;
+  StopState& stop_;
+  LastPoint& last_;
   EvalStats& st_;
   SolveResult& res_;
   bool have_x_ = false;
-  std::chrono::steady_clock::time_point t0_;
+  std::vector<double> duals_;   // eval_h's multipliers in AMPL's sign, for last_
 };
 
 }  // namespace nlsolve

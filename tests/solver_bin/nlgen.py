@@ -341,3 +341,36 @@ def hand_dual_max_spec() -> NLSpec:
     return NLSpec(name="handdualmax", n=2, lb=[-math.inf] * 2, ub=[math.inf] * 2, x0={0: 3.0, 1: -1.0},
                   cons=[Row([], {0: 1.0, 1: 1.0}, 2.0, math.inf)],
                   obj=Row(parse("o16 o0 o5 v0 n2 o5 v1 n2")), maximize=True)
+
+
+def hs071_max_spec() -> NLSpec:
+    """HS071 stated as max -(x0 x3 (x0 + x1 + x2) + x2): Ipopt minimises the same function, so its
+    iterates and multipliers are those of hs071; every variable has both bounds 1 <= x <= 5."""
+    return NLSpec(name="hs071max", n=4, lb=[1.0] * 4, ub=[5.0] * 4, x0={0: 1.0, 1: 5.0, 2: 5.0, 3: 1.0},
+                  cons=[Row(parse("o2 o2 o2 v0 v1 v2 v3"), {}, 25.0, math.inf),
+                        Row(parse("o54:4 o5 v0 n2 o5 v1 n2 o5 v2 n2 o5 v3 n2"), {}, 40.0, 40.0)],
+                  obj=Row(parse("o16 o0 o2 o2 v0 v3 o54:3 v0 v1 v2 v2")), maximize=True)
+
+
+def _unconstrained_header(n: int, nz_grad: int) -> str:
+    return (f"g3 1 1 0\n {n} 0 1 0 0\n 0 1\n 0 0\n 0 {n} 0\n 0 0 0 1\n 0 0 0 0 0\n 0 {nz_grad}\n 0 0\n"
+            " 0 0 0 0 0\n")
+
+
+def write_sum_of_squares(path, n: int) -> None:
+    """min sum x_i^2 + sum x_i over n free variables as one sumlist: a large text file that is quick to
+    write (written directly, not through NLSpec); reading and set-up take about 1 s per million variables."""
+    body = ["O0 0\no54\n", f"{n}\n", "".join(f"o5\nv{i}\nn2\n" for i in range(n)), "b\n", "3\n" * n,
+            f"G0 {n}\n", "".join(f"{i} 1\n" for i in range(n))]
+    with open(path, "w") as fh:
+        fh.write(_unconstrained_header(n, n) + "".join(body))
+
+
+def write_dense_square(path, n: int) -> None:
+    """min (sum x_i)^2 + sum x_i from x0 = (1, 0, ...): one term in n variables, so the Hessian is dense. A
+    small file whose evaluator set-up (n^2/2 Hessian entries) and KKT factorizations each take seconds
+    for n in the thousands, with no call back into the driver meanwhile."""
+    body = ["O0 0\no5\no54\n", f"{n}\n", "".join(f"v{i}\n" for i in range(n)), "n2\n", "x1\n0 1\n", "b\n",
+            "3\n" * n, f"G0 {n}\n", "".join(f"{i} 1\n" for i in range(n))]
+    with open(path, "w") as fh:
+        fh.write(_unconstrained_header(n, n) + "".join(body))

@@ -11,7 +11,8 @@ import shutil
 import struct
 import subprocess
 import sys
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 
@@ -40,6 +41,47 @@ class Sol:
     objno: int
     solve_result_num: int
     binary: bool
+    suffixes: dict[str, tuple[int, dict[int, float]]] = field(default_factory=dict)   # name -> (kind, {index: value})
+
+    def suffix_values(self, name: str, n: int) -> list[float]:
+        """The suffix as n values (0 where it lists none, all 0 when the .sol has no such suffix)."""
+        out = [0.0] * n
+        for i, v in self.suffixes.get(name, (0, {}))[1].items():
+            out[i] = v
+        return out
+
+
+SUFFIX_REAL = 4
+
+
+def _binary_suffix(payload: bytes) -> tuple[str, int, dict[int, float]]:
+    """A suffix record: b"\\nSuffix\\n", int32 kind, n, namelen, tablen, the name (with NUL), the table, n pairs."""
+    assert payload[:8] == b"\nSuffix\n", payload[:8]
+    kind, n, namelen, tablen = struct.unpack_from("<4i", payload, 8)
+    name = payload[24:24 + namelen].rstrip(b"\0").decode()
+    pos = 24 + namelen + tablen
+    fmt = "<id" if kind & SUFFIX_REAL else "<ii"
+    size = struct.calcsize(fmt)
+    assert len(payload) == pos + n * size, "suffix record length"
+    values = dict(struct.unpack_from(fmt, payload, pos + k * size) for k in range(n))
+    return name, kind, values
+
+
+def _text_suffixes(lines: list[str]) -> dict[str, tuple[int, dict[int, float]]]:
+    """The blocks after the objno line: 'suffix kind n namelen tablen tablines', the name, the table, n pairs."""
+    out = {}
+    k = 0
+    while k < len(lines) and lines[k]:
+        words = lines[k].split()
+        assert words[0] == "suffix", lines[k]
+        kind, n, namelen, tablen, tablines = (int(w) for w in words[1:6])
+        name = lines[k + 1]
+        assert namelen == len(name) + 1, "namelen counts the terminating NUL"
+        k += 2 + tablines
+        conv = float if kind & SUFFIX_REAL else int
+        out[name] = (kind, {int(a): conv(b) for a, b in (ln.split() for ln in lines[k:k + n])})
+        k += n
+    return out
 
 
 def read_sol(path: Path) -> Sol:
@@ -69,7 +111,8 @@ def read_sol(path: Path) -> Sol:
         duals = list(struct.unpack(f"<{nd}d", recs[k + 1]))
         primals = list(struct.unpack(f"<{npr}d", recs[k + 2]))
         objno, code = struct.unpack("<ii", recs[k + 3])
-        return Sol("\n".join(msg), options, ncon, nvar, duals, primals, objno, code, True)
+        suffixes = {name: (kind, values) for name, kind, values in map(_binary_suffix, recs[k + 4:])}
+        return Sol("\n".join(msg), options, ncon, nvar, duals, primals, objno, code, True, suffixes)
     lines = data.decode().split("\n")
     k = 0
     msg = []
@@ -89,7 +132,8 @@ def read_sol(path: Path) -> Sol:
     k += npr
     parts = lines[k].split()
     assert parts[0] == "objno"
-    return Sol("\n".join(msg), options, ncon, nvar, duals, primals, int(parts[1]), int(parts[2]), False)
+    return Sol("\n".join(msg), options, ncon, nvar, duals, primals, int(parts[1]), int(parts[2]), False,
+               _text_suffixes(lines[k + 1:]))
 
 
 def run(driver: Path, nl, *args, env=None, timeout=300, cwd=None) -> subprocess.CompletedProcess:
@@ -102,14 +146,44 @@ def run(driver: Path, nl, *args, env=None, timeout=300, cwd=None) -> subprocess.
 
 
 def solve(driver: Path, nl: Path, tmp_path: Path, *opts, timeout=300) -> tuple[dict, Sol]:
-    """Copies nl into tmp_path, solves it quietly, returns (stats, sol)."""
+    """Copies nl into tmp_path, solves it quietly, returns (stats, sol).  stats is {} for a run stopped by
+    max_wall_time or a signal outside Ipopt's callbacks (the watchdog ends it without writing them)."""
     local = tmp_path / Path(nl).name
     if not local.exists():
         shutil.copyfile(nl, local)
     stats = local.with_suffix(".stats.json")
+    stats.unlink(missing_ok=True)
     r = run(driver, local, "-AMPL", *QUIET, *opts, f"--stats={stats}", timeout=timeout)
     assert r.returncode == 0, f"driver failed on {nl}: {r.stderr}"
-    return json.loads(stats.read_text()), read_sol(local.with_suffix(".sol"))
+    sol = read_sol(local.with_suffix(".sol"))
+    if not stats.exists():
+        assert sol.solve_result_num in (402, 403), f"no stats written for {nl}: {sol.message}"
+        return {}, sol
+    return json.loads(stats.read_text()), sol
+
+
+# Ipopt options that make hs071 take tens of thousands of short iterations (mu falls by 0.01 % a step,
+# never acceptable): a solve that is still iterating whenever a test sends it a signal.
+SLOW_SOLVE = ("max_iter=100000000", "mu_strategy=monotone", "mu_init=1e4", "mu_linear_decrease_factor=0.9999",
+              "mu_superlinear_decrease_power=1.0001", "mu_allow_fast_monotone_decrease=no", "acceptable_iter=0")
+
+
+def signal_after(cmd: list[str], delay: float, sig: int, env=None, timeout: float = 60) -> tuple[float, str, str, int]:
+    """Runs cmd, sends it sig after delay seconds (it must still be running), waits for it to end.
+    Returns (seconds from the signal to the end, stdout, stderr, exit status)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
+                            env=env)
+    try:
+        time.sleep(delay)
+        assert proc.poll() is None, f"ended before the signal: {proc.communicate()}"
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=timeout)
+        return time.monotonic() - t0, out, err, proc.returncode
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
 
 
 def eval_at_x0(driver: Path, nl) -> dict:

@@ -91,3 +91,47 @@ def test_sanitized_driver_end_to_end(san_nlcheck, tmp_path):
         assert r.returncode == want, (args, r.returncode, r.stderr[-2000:])
         for m in SAN_MARKERS:
             assert m not in r.stderr, (args, r.stderr[-3000:])
+
+
+def test_sanitized_driver_suffixes_and_stops(san_nlcheck, tmp_path):
+    """The suffix reader and writer, the signal handler and the watchdog under ASan + UBSan: a warm start
+    from S segments, SIGTERM during the iterations (Ipopt stops in its callback) and during a long set-up
+    (the watchdog writes the .sol and ends the process), and max_wall_time during the set-up."""
+    import signal
+    import nlgen
+    from sb_common import SLOW_SOLVE, read_sol, signal_after
+    exe = str(san_nlcheck.parent / "ipopt")
+    env = {"ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "print_stacktrace=1", "PATH": "/usr/bin:/bin"}
+    quiet = ("-AMPL", "sb=yes", "print_level=0")
+
+    def no_reports(stderr):
+        for m in SAN_MARKERS:
+            assert m not in stderr, stderr[-3000:]
+
+    nl = tmp_path / "hs071.nl"
+    shutil.copyfile(FIXTURES / "hs071.nl", nl)
+    warm = tmp_path / "warm.nl"
+    warm.write_text(nl.read_text() + "S4 1 ipopt_zL_in\n0 1.0878712\nS4 2 ipopt_zU_in\n1 -1e-8\n2 -2e-9\n")
+    r = subprocess.run([exe, str(warm), *quiet, "warm_start_init_point=yes"], capture_output=True, text=True,
+                       timeout=120, env=env, errors="replace")
+    assert r.returncode == 0, r.stderr[-2000:]
+    no_reports(r.stderr)
+    sol = read_sol(warm.with_suffix(".sol"))
+    assert sol.solve_result_num == 0 and {"ipopt_zL_out", "ipopt_zU_out"} <= set(sol.suffixes)
+
+    after, _, err, status = signal_after([exe, str(nl), *quiet, *SLOW_SOLVE], 1.0, signal.SIGTERM, env=env)
+    assert status == 0 and after < 2.0, err[-2000:]
+    no_reports(err)
+    assert read_sol(nl.with_suffix(".sol")).solve_result_num == 403
+
+    dense = tmp_path / "dense.nl"
+    nlgen.write_dense_square(dense, 1500)
+    after, _, err, status = signal_after([exe, str(dense), *quiet], 0.3, signal.SIGTERM, env=env)
+    assert status == 0 and after < 2.0, err[-2000:]
+    no_reports(err)
+    assert read_sol(dense.with_suffix(".sol")).solve_result_num == 403
+    r = subprocess.run([exe, str(dense), *quiet, "max_wall_time=0.2"], capture_output=True, text=True, timeout=120,
+                       env=env, errors="replace")
+    assert r.returncode == 0, r.stderr[-2000:]
+    no_reports(r.stderr)
+    assert read_sol(dense.with_suffix(".sol")).solve_result_num == 402

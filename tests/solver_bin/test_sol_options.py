@@ -86,8 +86,12 @@ def test_text_sol_layout(driver, tmp_path):
     assert lines[1] == "" and lines[2] == "Options"
     assert lines[3:7] == ["3", "1", "1", "0"]          # the header's g3 1 1 0
     assert lines[7:11] == ["2", "2", "4", "4"]         # constraints, duals, variables, primals
-    assert lines[-1] == "objno 0 0"
-    assert len(lines) == 11 + 2 + 4 + 1
+    assert lines[17] == "objno 0 0"
+    # then the bound multipliers as AMPL's library writes real variable suffixes (kind 4; the name's
+    # length counts its NUL; no table), one "index value" line per nonzero
+    assert lines[18:20] == ["suffix 4 4 13 0 0", "ipopt_zL_out"]
+    assert lines[24:26] == ["suffix 4 4 13 0 0", "ipopt_zU_out"]
+    assert len(lines) == 11 + 2 + 4 + 1 + 2 * (2 + 4)
 
 
 def test_binary_sol_for_binary_nl(driver, tmp_path):
