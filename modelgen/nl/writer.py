@@ -1,6 +1,6 @@
 """The .nl writer: a Model, laid out by :mod:`.layout`, into text (``g``) or binary (``b``) files.
 
-Segments are written in the order C, O, d, x, r, b, k, J, G. Every segment is produced with
+Segments are written in the order C, O, d, x, r, b, k, J, G, S. Every segment is produced with
 whole-array operations: a family's expression is rendered once into token columns and all its
 instances are formatted together. Files are written under temporary names and renamed only when
 complete, so a failure never leaves a half-written ``.nl`` behind.
@@ -8,6 +8,9 @@ complete, so a failure never leaves a half-written ``.nl`` behind.
 from __future__ import annotations
 
 import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
@@ -25,6 +28,26 @@ from .tokens import Column, render_terms
 CHUNK = 1 << 16
 UNIFORM_ROWS_MIN = 64
 UNIFORM_WIDTH_MAX = 32
+
+
+SUFFIX_TARGETS = {"var": 0, "con": 1, "obj": 2, "problem": 3}
+
+
+@dataclass(frozen=True)
+class NLSuffix:
+    """Suffix values sent to the solver: ``values`` in model order over the ``target``'s items.
+
+    ``target`` is ``var``, ``con``, ``obj`` or ``problem``; a float dtype makes a real suffix,
+    an integer dtype an integer one. Only nonzero values are written (an ``S`` segment).
+    """
+
+    name: str
+    target: str
+    values: np.ndarray
+
+    @property
+    def real(self) -> bool:
+        return not np.issubdtype(np.asarray(self.values).dtype, np.integer)
 
 
 def bound_codes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -127,6 +150,13 @@ class _Text:
         n = len(index)
         if n:
             self.out.write(tb.join([tb.int_block(index), tb.const_block(" ", n), tb.number_block(values),
+                                    tb.const_block("\n", n)], n))
+
+    def suffix(self, kind: int, name: str, index: np.ndarray, values: np.ndarray) -> None:
+        self.write_lines([f"S{kind} {len(index)} {name}"])
+        n = len(index)
+        if n:
+            self.out.write(tb.join([tb.int_block(index), tb.const_block(" ", n), tb.number_block(values.astype(float)),
                                     tb.const_block("\n", n)], n))
 
     def bounds(self, key: str, lo: np.ndarray, hi: np.ndarray, names: np.ndarray | None) -> None:
@@ -237,6 +267,13 @@ class _Binary:
         rec["i"], rec["v"] = index, values
         self.out.write(rec.tobytes())
 
+    def suffix(self, kind: int, name: str, index: np.ndarray, values: np.ndarray) -> None:
+        label = name.encode("ascii")
+        self.out.write(b"S" + np.array([kind, len(index), len(label)], dtype="<i4").tobytes() + label)
+        rec = np.zeros(len(index), dtype=[("i", "<i4"), ("v", "<f8" if kind & 4 else "<i4")])
+        rec["i"], rec["v"] = index, values
+        self.out.write(rec.tobytes())
+
     def bounds(self, key: str, lo: np.ndarray, hi: np.ndarray, names: np.ndarray | None) -> None:
         code = bound_codes(lo, hi)
         count = np.select([code == 0, code == 3], [2, 0], 1)
@@ -277,7 +314,7 @@ def _put_doubles(buf: np.ndarray, offsets: np.ndarray, values: np.ndarray) -> No
 
 
 def _write_body(back: _Text | _Binary, model: Model, lay: Layout, row_labels: np.ndarray | None,
-                col_labels: np.ndarray | None, dual_init: np.ndarray | None) -> None:
+                col_labels: np.ndarray | None, dual_init: np.ndarray | None, suffixes: Sequence[NLSuffix]) -> None:
     for _, body, first in lay.families:
         if body.is_nonlinear:
             back.constraints(first, body.size, render_terms(body.nonlinear, body.shape))
@@ -299,17 +336,47 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, row_labels: np
         back.column_counts(np.cumsum(counts)[:-1])
     back.entries("J", lay.jacobian)
     back.entries("G", lay.gradients)
+    for suffix in suffixes:
+        _write_suffix(back, suffix, lay)
+
+
+def _write_suffix(back: _Text | _Binary, suffix: NLSuffix, lay: Layout) -> None:
+    """One ``S`` segment: the suffix's nonzero values, in ``.nl`` order."""
+    values = np.asarray(suffix.values).reshape(-1)
+    perm = {"var": lay.var_perm, "con": lay.con_perm}.get(suffix.target)
+    ordered = values[perm] if perm is not None else values
+    index = np.flatnonzero(ordered)
+    kind = SUFFIX_TARGETS[suffix.target] | (4 if suffix.real else 0)
+    back.suffix(kind, suffix.name, index, ordered[index])
+
+
+def _check_suffix(suffix: NLSuffix, model: Model) -> None:
+    """A suffix must name a known target, carry one finite value per item, and have a name the format can hold."""
+    sizes = {"var": model.n_vars, "con": model.n_cons, "obj": len(model.objectives), "problem": 1}
+    if suffix.target not in sizes:
+        raise ValueError(f"suffix {suffix.name!r}: target must be one of {', '.join(sizes)}, got {suffix.target!r}")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", suffix.name):
+        raise ValueError(f"suffix name must be letters, digits and '_', got {suffix.name!r}")
+    values = np.asarray(suffix.values)
+    if values.size != sizes[suffix.target] or not np.isfinite(values.astype(float)).all():
+        raise ValueError(f"suffix {suffix.name!r} needs {sizes[suffix.target]} finite values for its "
+                         f"{suffix.target} target, got {values.size}")
 
 
 def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, comments: bool = False,
-             names: bool = True, dual_init: np.ndarray | None = None) -> NLMap:
-    """Write ``stub.nl`` (and ``stub.row``/``stub.col`` when ``names``) and return the position map."""
+             names: bool = True, dual_init: np.ndarray | None = None, suffixes: Sequence[NLSuffix] = ()) -> NLMap:
+    """Write ``stub.nl`` (and ``stub.row``/``stub.col`` when ``names``) and return the position map.
+
+    ``dual_init`` (model order) becomes the ``d`` segment; ``suffixes`` become ``S`` segments.
+    """
     stub_path = Path(stub)
     if stub_path.suffix == ".nl":
         stub_path = stub_path.parent / stub_path.stem
     lay = layout(model)
     if dual_init is not None and np.shape(dual_init) != (model.n_cons,):
         raise ValueError(f"dual_init must have one value per constraint ({model.n_cons}), got shape {np.shape(dual_init)}")
+    for suffix in suffixes:
+        _check_suffix(suffix, model)
     labelled = names or (comments and not binary)
     rows = row_names(model, lay) if labelled else None
     cols = column_names(model)[lay.var_perm] if labelled else None
@@ -327,7 +394,8 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
             text_comments = comments and not binary
             back = (_Binary(out, lay.var_rank) if binary else
                     _Text(out, lay.var_rank, column_names(model) if comments else None, rows if comments else None))
-            _write_body(back, model, lay, rows if text_comments else None, cols if text_comments else None, dual_init)
+            _write_body(back, model, lay, rows if text_comments else None, cols if text_comments else None, dual_init,
+                        suffixes)
         if names:
             for key, labels in ((".row", rows), (".col", cols)):
                 with open(temps[key], "w", encoding="ascii") as out:

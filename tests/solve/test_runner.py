@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import modelgen as mg
-from modelgen import solvers
+from modelgen import runner, solvers
 from modelgen.cli import run as run_cli
 from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
                              SolverNotFoundError, SolverTimeoutError)
@@ -136,8 +136,8 @@ def test_solver_ignoring_sigint_and_sigterm_is_killed(tmp_path, nl_file):
     """)
     start = time.perf_counter()
     with pytest.raises(SolverTimeoutError):
-        run_solver(nl_file, solver, timeout=0.5)
-    assert time.perf_counter() - start < 0.5 + 3 * solvers.STOP_GRACE_S
+        run_solver(nl_file, solver, timeout=0.5, stop_grace=1.0)
+    assert time.perf_counter() - start < 0.5 + 1.0 + 1.0 + 2.0
 
 
 def test_solver_that_writes_its_sol_when_interrupted_keeps_its_answer(tmp_path, nl_file):
@@ -190,7 +190,7 @@ def test_missing_default_solver_says_how_to_build_it(monkeypatch, tmp_path):
     monkeypatch.delenv("MODELGEN_SOLVER", raising=False)
     monkeypatch.delenv("MODELGEN_SOLVER_IPOPT", raising=False)
     monkeypatch.setenv("PATH", "")
-    monkeypatch.setattr(solvers, "BUNDLED_SOLVER", tmp_path / "solver_bin" / "bin" / "ipopt")
+    monkeypatch.setattr(runner, "BUNDLED_SOLVER", tmp_path / "solver_bin" / "bin" / "ipopt")
     with pytest.raises(SolverNotFoundError) as info:
         find_solver()
     assert "bash setup.sh" in str(info.value) and "bash solver_bin/setup.sh" in str(info.value)
@@ -327,23 +327,33 @@ def test_solve_builds_and_times_a_model_given_as_a_function(tmp_path):
     assert result.times["build"] > 0 and result.value("y") == 11
 
 
-def test_warm_start_options_are_added_for_ipopt_only_and_never_override(tmp_path):
-    ipopt = tmp_path / "ipopt"
+def test_warm_start_options_come_from_the_profile_and_never_override():
+    ipopt, generic = solvers.PROFILES["ipopt"], solvers.PROFILES["generic"]
     previous = object()
     assert solvers.solver_arguments(ipopt, {"tol": 1e-9}, None, previous) == (
-        ["tol=1e-09", "warm_start_init_point=yes", "mu_init=1e-06", "warm_start_bound_push=1e-06",
-         "warm_start_mult_bound_push=1e-06"], None)
+        ["tol=1e-09", "warm_start_init_point=yes", "mu_init=1e-09", "warm_start_bound_push=1e-10",
+         "warm_start_mult_bound_push=1e-10"], None)
     assert solvers.solver_arguments(ipopt, ["warm_start_init_point=no", "mu_init=0.1"], None, previous)[0][:3] == [
-        "warm_start_init_point=no", "mu_init=0.1", "warm_start_bound_push=1e-06"]
-    assert solvers.solver_arguments(tmp_path / "knitro", None, None, previous) == ([], None)
+        "warm_start_init_point=no", "mu_init=0.1", "warm_start_bound_push=1e-10"]
+    assert solvers.solver_arguments(generic, None, None, previous) == ([], None)
 
 
-def test_wall_limit_goes_to_the_bundled_driver_and_the_hard_limit_follows(monkeypatch, tmp_path):
-    monkeypatch.setattr(solvers, "BUNDLED_SOLVER", tmp_path / "ipopt")
-    assert solvers.solver_arguments(tmp_path / "ipopt", None, 10.0) == (
-        ["max_wall_time=10.0"], 10.0 + solvers.STOP_GRACE_S)
-    assert solvers.solver_arguments(tmp_path / "ipopt", {"max_wall_time": 3}, 10.0) == (["max_wall_time=3"], 10.0)
-    assert solvers.solver_arguments(tmp_path / "other", None, 10.0) == ([], 10.0)
+def test_wall_limit_goes_through_the_profile_and_the_hard_limit_follows():
+    bundled, generic = solvers.PROFILES["bundled"], solvers.PROFILES["generic"]
+    assert solvers.solver_arguments(bundled, None, 10.0, stop_grace=3.0) == (["max_wall_time=10.0"], 13.0)
+    assert solvers.solver_arguments(bundled, {"max_wall_time": 3}, 10.0) == (["max_wall_time=3"], 10.0)
+    assert solvers.solver_arguments(generic, None, 10.0) == ([], 10.0)
+
+
+def test_the_default_profile_follows_the_solver_file_not_its_name(monkeypatch, tmp_path):
+    driver = fake_solver(tmp_path, "", name="my-driver")
+    named_ipopt = fake_solver(tmp_path, "", name="ipopt")
+    monkeypatch.setattr(runner, "BUNDLED_SOLVER", driver)
+    assert solvers.solver_profile(None, driver).name == "bundled"
+    assert solvers.solver_profile(None, named_ipopt).name == "generic"
+    assert solvers.solver_profile("ipopt", named_ipopt).name == "ipopt"
+    with pytest.raises(ModelgenError, match="unknown solver profile 'knitro'"):
+        solvers.solver_profile("knitro", named_ipopt)
 
 
 def test_failed_solve_keeps_the_run_folder_and_the_log(tmp_path):
