@@ -7,7 +7,9 @@ own subprocess so that peak memory (VmHWM) is its own; the tools alternate, ``--
 the medians are reported. Prints build time, write time, file size, peak memory and the ratios; the
 last line is ``build+write speedup vs Pyomo: <number>x``.
 
-    python benchmarks/nl_write.py [--n 200000] [--repeat 3] [--out DIR]
+    python benchmarks/nl_write.py [--n 200000] [--repeat 3] [--out DIR] [--smoke]
+
+``--smoke`` is 2,000 constraints per family, one run per tool (explicit flags win).
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 VEHICLES, POINTS = 40, 30
+SMOKE = {"n": 2000, "repeat": 1}
 
 
 def instance(n: int, seed: int = 1):
@@ -97,14 +100,23 @@ def measure(tool: str, n: int, out: Path) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def main() -> None:
+def parse_arguments() -> argparse.Namespace:
+    """The command line; ``--smoke`` replaces the size defaults with ``SMOKE``."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, default=200_000, help="constraints per family")
     parser.add_argument("--out", type=Path, default=None, help="folder for the written files (default: a temporary one)")
     parser.add_argument("--repeat", type=int, default=3, help="runs per tool, interleaved; medians are reported")
+    parser.add_argument("--smoke", action="store_true", help="2,000 constraints per family, once: the smallest useful run")
     parser.add_argument("--child", choices=("modelgen", "pyomo"), help=argparse.SUPPRESS)
     parser.add_argument("--stub", help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(**SMOKE)
+    return parser.parse_args()
+
+
+def main() -> None:
+    args = parse_arguments()
     if args.child:
         child(args.child, args.n, args.stub)
         return

@@ -1,76 +1,134 @@
-"""Scaling: rings of 2-20 vehicles swapping sides, and 7-30 evaluation points, with variables,
-constraints, build / write / solve times and how they grow (log-log slope against the number of
-vehicles or evaluation points). States the largest case that solves in under a minute.
+"""Scaling: rings of vehicles swapping sides and crossing traffic, each case under one wall-clock limit,
+in the default setting (avoidance in rounds, certified; evaluation points refined) or any other.
 
-    python benchmarks/scaling.py [--vehicles 2 4 8 12 16 20] [--eval-points 7 10 15 20 30] [--timeout 120]
+    python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100] [--seed 0]
+                                 [--timeout 300] [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
+                                 [--smoke]
 
-The vehicle sweep uses 7 evaluation points; the evaluation-point sweep uses 4 vehicles.
+Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
+outside it / uncertified, iterations (all rounds), Ipopt seconds, pipeline seconds (build + write +
+solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
+pipeline, and the separation ratios on the straight segments and on the flown polynomials. Then the
+growth exponent of pipeline time against N per family (log-log slope over the solved cases). Last
+line: ``largest N solved and certified in under 60 s: <N>``. ``--smoke``: rings of 3 and 4,
+crossings of 3 and 4 (explicit flags win).
 """
 from __future__ import annotations
 
 import argparse
-import sys
-import tempfile
-from pathlib import Path
+from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from encounters import ring, solve, write  # noqa: E402
+from modelgen.errors import ModelgenError
+from modelgen.scenarios.generators import build
+from modelgen.trajectory import SolveOptions, solve_scenario
+from modelgen.trajectory.scenario import AVOIDANCE_MODES, EVAL_STATES, Scenario
+
+SMOKE = {"rings": [3, 4], "crossing": [3, 4]}
+NAN = float("nan")
+MINUTE = 60.0
 
 
-def _row(label: str, r: dict) -> str:
-    t = r.get("times", {})
-    return (f"{label:18} {r.get('status', 'error'):>9} {r.get('n_vars', 0):8d} {r.get('n_cons', 0):9d} "
-            f"{t.get('build') or float('nan'):8.3f} {t.get('write') or float('nan'):8.3f} "
-            f"{r.get('solver_time_s') or float('nan'):9.3f} {r.get('iterations') or 0:6d} "
-            f"{r.get('min_separation_ratio') or float('nan'):6.3f}")
+def parse_arguments() -> argparse.Namespace:
+    """The command line; ``--smoke`` replaces the size defaults with ``SMOKE``."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--rings", type=int, nargs="*", default=[10, 20, 30, 50, 100], help="ring sizes")
+    parser.add_argument("--crossing", type=int, nargs="*", default=[10, 20, 30, 50, 100],
+                        help="vehicles of the crossing-traffic cases")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the crossing traffic")
+    parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit per case, seconds")
+    parser.add_argument("--paper", action="store_true", help="the paper's setting (all pairs, no refinement)")
+    parser.add_argument("--avoidance", choices=AVOIDANCE_MODES, help="override the avoidance mode")
+    parser.add_argument("--eval-states", choices=EVAL_STATES, help="override the evaluation-point states")
+    parser.add_argument("--smoke", action="store_true", help="two small cases per family: the smallest useful run")
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(**SMOKE)
+    return parser.parse_args()
 
 
-def _slope(xs: list[float], ys: list[float]) -> float:
-    ok = [(x, y) for x, y in zip(xs, ys) if y and y > 0]
-    if len(ok) < 2:
-        return float("nan")
-    lx, ly = np.log([x for x, _ in ok]), np.log([y for _, y in ok])
-    return float(np.polyfit(lx, ly, 1)[0])
+def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
+    """The case's ``results.json`` content; an error that stops the case is a result with status ``error``."""
+    if args.eval_states:
+        scenario = replace(scenario, discretisation=replace(scenario.discretisation, eval_states=args.eval_states))
+    options = SolveOptions(time_limit=args.timeout, plots=False, comments=False, paper=args.paper,
+                           avoidance=args.avoidance)
+    try:
+        return solve_scenario(scenario, options).to_json()
+    except ModelgenError as exc:
+        return {"status": "error", "message": str(exc)}
 
 
-def sweep(label: str, values: list[int], make, tmp: Path, timeout: float) -> list[tuple[int, dict]]:
-    print(f"\n{label}")
-    print(f"{'case':18} {'status':>9} {'vars':>8} {'cons':>9} {'build s':>8} {'write s':>8} {'solver s':>9} {'iters':>6} {'sep':>6}")
+def number(value: float | None) -> float:
+    """A value of ``results.json`` for printing: a missing one is nan."""
+    return NAN if value is None else value
+
+
+def count(value: int | None) -> str:
+    return "-" if value is None else str(value)
+
+
+def certified(result: dict) -> bool:
+    """Solved, every interval pair in the NLP or certified, and both separation ratios met."""
+    return (result["status"] == "solved" and not result.get("pairs_uncertified")
+            and number(result.get("min_separation_ratio")) >= 1 - 1e-6
+            and number(result.get("min_separation_ratio_poly")) >= 0.99)
+
+
+def row(label: str, result: dict) -> str:
+    pipeline = number(result.get("pipeline_time_s"))
+    read = number(result.get("times", {}).get("read"))
+    return (f"{label:14} {result['status']:>15} {result.get('n_vars', 0):7d} {result.get('n_cons', 0):7d} "
+            f"{len(result.get('rounds', [])):6d} {count(result.get('pairs_in_nlp')):>7} "
+            f"{count(result.get('pairs_certified')):>9} {count(result.get('pairs_uncertified')):>7} "
+            f"{result.get('iterations') or 0:6d} {number(result.get('solver_time_s')):8.2f} {pipeline:9.2f} "
+            f"{number(result.get('wall_time_s')):7.2f} {100 * read / pipeline if pipeline else NAN:6.1f}% "
+            f"{number(result.get('min_separation_ratio')):9.6f} {number(result.get('min_separation_ratio_poly')):6.3f}")
+
+
+HEADER = (f"{'case':14} {'status':>15} {'vars':>7} {'cons':>7} {'rounds':>6} {'in NLP':>7} {'certified':>9} "
+          f"{'uncert':>7} {'iters':>6} {'Ipopt s':>8} {'pipeline':>9} {'wall s':>7} {'read':>7} "
+          f"{'straight':>9} {'poly':>6}")
+
+
+def slope(xs: list[float], ys: list[float]) -> float:
+    """The log-log slope of ``ys`` against ``xs`` over the positive values (nan for fewer than two)."""
+    points = [(x, y) for x, y in zip(xs, ys) if y and y > 0]
+    if len(points) < 2:
+        return NAN
+    return float(np.polyfit(np.log([x for x, _ in points]), np.log([y for _, y in points]), 1)[0])
+
+
+def family(title: str, label: str, sizes: list[int], make: Callable[[int], Scenario],
+           args: argparse.Namespace) -> list[tuple[int, dict]]:
+    """Solve one case per size, print a row ``<label>_<N>`` for each and the growth exponent of pipeline time."""
+    if not sizes:
+        return []
+    print(f"\n{title}")
+    print(HEADER)
     rows = []
-    for v in values:
-        name = f"{label.split()[0]}_{v}"
-        r = solve(write(make(v), tmp / f"{name}.json"), tmp / name, "--timeout", str(timeout))
-        rows.append((v, r))
-        print(_row(name, r), flush=True)
-    solved = [(v, r) for v, r in rows if r.get("status") == "solved"]
-    for key, what in (("n_cons", "constraints"), ("solver_time_s", "solver time")):
-        xs = [v for v, _ in solved]
-        ys = [r[key] for _, r in solved]
-        print(f"  growth of {what}: ~ {label.split()[0]}^{_slope(xs, ys):.2f}")
+    for n in sizes:
+        result = solve(make(n), args)
+        rows.append((n, result))
+        print(row(f"{label}_{n}", result), flush=True)
+    solved = [(n, result) for n, result in rows if result["status"] in ("solved", "solved_doubtful")]
+    growth = slope([n for n, _ in solved], [result["pipeline_time_s"] for _, result in solved])
+    print(f"  growth of pipeline time: ~ N^{growth:.2f}")
     return rows
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--vehicles", type=int, nargs="+", default=[2, 4, 8, 12, 16, 20])
-    parser.add_argument("--eval-points", type=int, nargs="+", default=[7, 10, 15, 20, 30])
-    parser.add_argument("--timeout", type=float, default=120.0, help="wall-clock limit per solve, seconds")
-    args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        by_vehicles = sweep("vehicles (7 evaluation points)", args.vehicles, lambda n: ring(n), Path(tmp), args.timeout)
-        by_points = sweep("evaluation-points (4 vehicles)", args.eval_points, lambda ne: ring(4, ne), Path(tmp), args.timeout)
-    fast = []
-    for sweep_name, rows in (("vehicles", by_vehicles), ("evaluation points", by_points)):
-        for v, r in rows:
-            if r.get("status") == "solved" and r.get("pipeline_time_s", np.inf) < 60:
-                fast.append((r["n_vars"], f"{sweep_name} = {v}", r["solver_time_s"]))
-    if fast:
-        n_vars, name, t = max(fast)
-        print(f"largest case solved in under a minute: {name} ({n_vars} variables, solver {t:.1f} s)")
-    else:
-        print("no case solved in under a minute")
+    args = parse_arguments()
+    setting = "the paper's setting" if args.paper else f"avoidance {args.avoidance or 'as the scenario says'}"
+    print(f"each case limited to {args.timeout:g} s; {setting}")
+    results = (family("rings swapping sides (7 evaluation points)", "ring", args.rings,
+                      lambda n: build("ring", n=n), args)
+               + family(f"crossing traffic, seed {args.seed} (7 evaluation points)", "crossing", args.crossing,
+                        lambda n: build("crossing", n=n, seed=args.seed), args))
+    fast = [n for n, result in results if certified(result) and number(result.get("wall_time_s")) < MINUTE]
+    print(f"largest N solved and certified in under 60 s: {max(fast) if fast else 'none'}")
 
 
 if __name__ == "__main__":

@@ -10,9 +10,13 @@ Both solve with max_iter 3000 and otherwise default options (Debian's Ipopt 3.11
 bundled 3.14 for CasADi).  Ours is the best of --repeat runs (default 3), CasADi's the best of
 --casadi-repeat runs (default 1: elec100 alone costs CasADi about 35 s).
 
-    python benchmarks/solver_overhead.py [--repeat N] [--casadi-repeat N] [--n-gen N] [--skip-casadi]
+    python benchmarks/solver_overhead.py [--repeat 3] [--casadi-repeat 1] [--files marine.nl ...]
+                                         [--n-gen 20000] [--skip-casadi] [--smoke]
 
-The last line is ``eval speedup vs CasADi (geometric mean): <number>x``.
+``--files`` picks corpus files (default the four above); ``--smoke`` is the generated model alone,
+with 500 constraints, one run each (explicit flags win). The driver must be built
+(``bash solver_bin/setup.sh``); this script does not build it. The last line is
+``eval speedup vs CasADi (geometric mean): <number>x``.
 """
 from __future__ import annotations
 
@@ -30,12 +34,13 @@ REPO = Path(__file__).resolve().parents[1]
 DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
 CORPUS = REPO / ".." / "shared" / "nl-corpus"
 CORPUS_FILES = ["marine.nl", "mancino.nl", "srosenbr.nl", "elec100.nl"]
+SMOKE = {"repeat": 1, "files": [], "n_gen": 500}
 
 
-def ensure_driver() -> None:
-    r = subprocess.run(["bash", str(REPO / "solver_bin" / "setup.sh")], capture_output=True, text=True)
-    if r.returncode != 0:
-        sys.exit(f"solver_bin/setup.sh failed:\n{r.stdout}{r.stderr}")
+def require_driver() -> None:
+    """Stop with a hint when the driver is not built: a benchmark measures the driver, it does not build it."""
+    if not os.access(DRIVER, os.X_OK):
+        sys.exit(f"{DRIVER} is not built: run `bash solver_bin/setup.sh`")
 
 
 def generate_model(path: Path, n: int) -> Path:
@@ -118,18 +123,28 @@ def casadi_run(nl: Path, repeat: int, workdir: Path) -> dict:
     return best
 
 
+def parse_arguments() -> argparse.Namespace:
+    """The command line; ``--smoke`` replaces the size defaults with ``SMOKE``."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=3, help="runs of our driver per file (the best is kept)")
+    parser.add_argument("--casadi-repeat", type=int, default=1, help="runs of CasADi per file (the best is kept)")
+    parser.add_argument("--files", nargs="*", default=CORPUS_FILES, help="files of the corpus to run")
+    parser.add_argument("--n-gen", type=int, default=20000, help="nonlinear constraints of the generated model")
+    parser.add_argument("--skip-casadi", action="store_true", help="time our driver only")
+    parser.add_argument("--smoke", action="store_true", help="one small corpus file and a small generated model, once")
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(**SMOKE)
+    return parser.parse_args()
+
+
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--casadi-repeat", type=int, default=1)
-    ap.add_argument("--n-gen", type=int, default=20000, help="nonlinear constraints of the generated model")
-    ap.add_argument("--skip-casadi", action="store_true")
-    args = ap.parse_args()
-    ensure_driver()
+    args = parse_arguments()
+    require_driver()
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
         files = []
-        for name in CORPUS_FILES:
+        for name in args.files:
             p = CORPUS / name
             if p.exists():
                 files.append((name, p))

@@ -1,7 +1,18 @@
 """Table I, each case repeated: median and spread of our solver time and pipeline time, and the
 ratio of the paper's reported time to our median solver time.
 
-    python benchmarks/table1.py [--repeat 5] [-- MODELGEN-SOLVE-ARGS...]
+    python benchmarks/table1.py [--repeat 5] [--cases NAME ...] [--option KEY=VALUE ...]
+                                [--dual-time-bound B] [--setting paper|default] [--baseline DIR] [--smoke]
+
+``--cases`` picks bundled scenarios of Table I and Fig. 3 (default: all four); ``--option`` passes
+a solver option to every solve; ``--dual-time-bound`` bounds the pair duals' time component
+(as ``modelgen solve --dual-time-bound``); ``--setting``: the paper's (the default here: all
+interval pairs, uniform points, no refinement) or the pipeline's default (rounds, certificates,
+refinement); ``--baseline DIR``: another checkout of this project (e.g. an earlier commit,
+``git worktree add DIR COMMIT``) whose ``modelgen solve`` runs interleaved with ours, each repeat
+one after the other, in its own process; the columns then add its median solver time, the ratio
+ours / baseline and whether the finishing times agree to 0.05 s. ``--smoke`` is case 1 solved
+once (explicit flags win).
 
 The paper's times were measured with AMPL + IPOPT on a 3.4 GHz quad-core desktop of about 2013;
 ours on this machine, so the ratio says how far past the paper the whole stack is here, not a
@@ -10,49 +21,107 @@ like-for-like hardware comparison. Last line: ``Table I speedup vs paper (geomet
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from encounters import solve  # noqa: E402
+from modelgen.report.table1 import CASES
+from modelgen.runner import parse_options
+from modelgen.trajectory import SolveOptions, solve_scenario
+from modelgen.trajectory.scenario import Scenario, load
 
-from modelgen.report.table1 import CASES  # noqa: E402
+SMOKE = {"repeat": 1, "cases": ["table1_case1"]}
+
+
+def parse_arguments() -> argparse.Namespace:
+    """The command line; ``--smoke`` replaces the size defaults with ``SMOKE``."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=5, help="solves per case")
+    parser.add_argument("--cases", nargs="+", choices=[case.scenario for case in CASES],
+                        default=[case.scenario for case in CASES], help="only these cases")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="solver option for every solve (repeatable)")
+    parser.add_argument("--dual-time-bound", type=float, help="bound |y_t| on pair duals (0: none)")
+    parser.add_argument("--setting", choices=("paper", "default"), default="paper", help="which setting to time")
+    parser.add_argument("--baseline", type=Path, help="another checkout whose `modelgen solve` runs beside ours")
+    parser.add_argument("--smoke", action="store_true", help="case 1 once: the smallest useful run")
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(**SMOKE)
+    return parser.parse_args()
+
+
+def configured(name: str, dual_time_bound: float | None) -> Scenario:
+    """The bundled scenario, with the pair duals' time bound overridden when one is given."""
+    scenario = load(name)
+    if dual_time_bound is None or scenario.separation is None:
+        return scenario
+    return replace(scenario, separation=replace(scenario.separation, dual_time_bound=dual_time_bound))
+
+
+def baseline_solve(checkout: Path, name: str, extra: list[str]) -> dict:
+    """``modelgen solve NAME`` of another checkout, in its own process and environment; its results.json."""
+    with tempfile.TemporaryDirectory() as out:
+        environment = {**os.environ, "PYTHONPATH": str(checkout)}
+        subprocess.run([sys.executable, "-m", "modelgen", "solve", name, "--out", out, "--no-plots", *extra],
+                       cwd=checkout, env=environment, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+        results = Path(out) / "results.json"
+        return json.loads(results.read_text()) if results.exists() else {"status": "error"}
+
+
+def same_times(ours: dict[str, float], theirs: dict[str, float], tolerance: float = 0.05) -> bool:
+    return set(ours) == set(theirs) and all(abs(ours[k] - theirs[k]) <= tolerance for k in ours)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=5, help="solves per case")
-    parser.add_argument("solve_args", nargs=argparse.REMAINDER,
-                        help="extra `modelgen solve` arguments after --, e.g. -- --dual-time-bound 5")
-    args = parser.parse_args()
-    extra = [a for a in args.solve_args if a != "--"]
-    if extra:
-        print(f"modelgen solve arguments: {' '.join(extra)}")
-    ratios = []
-    print(f"{'case':26} {'paper s':>8} {'solver median':>14} {'[min, max]':>18} {'pipeline median':>16} {'iters':>6} {'speedup':>8}")
-    with tempfile.TemporaryDirectory() as tmp:
-        for case in CASES:
-            runs = [solve(case.scenario, Path(tmp) / f"{case.scenario}-{i}", *extra) for i in range(args.repeat)]
-            ok = [r for r in runs if r["status"] == "solved"]
-            if not ok:
-                print(f"{case.label:26} failed: {runs[0].get('message', '')[:80]}")
-                continue
-            solver = np.array([r["solver_time_s"] for r in ok])
-            pipeline = np.array([r["pipeline_time_s"] for r in ok])
-            med = float(np.median(solver))
-            ratio = case.paper_time_s / med if case.paper_time_s else None
-            if ratio:
-                ratios.append(ratio)
-            print(f"{case.label[:26]:26} {case.paper_time_s or float('nan'):8.3f} {med:14.3f} "
-                  f"{f'[{solver.min():.3f}, {solver.max():.3f}]':>18} {float(np.median(pipeline)):16.3f} "
-                  f"{ok[0]['iterations']:6d} {f'{ratio:.1f}x' if ratio else '–':>8}"
-                  + ("" if len(ok) == len(runs) else f"  ({len(runs) - len(ok)} of {len(runs)} runs failed)"), flush=True)
-    geo = float(np.exp(np.mean(np.log(ratios)))) if ratios else float("nan")
+    args = parse_arguments()
+    options = SolveOptions(solver_options=parse_options(args.option), plots=False, paper=args.setting == "paper")
+    extra = [word for option in args.option for word in ("--option", option)]
+    if args.dual_time_bound is not None:
+        print(f"pair duals' time bound: {args.dual_time_bound:g}")
+        extra += ["--dual-time-bound", str(args.dual_time_bound)]
+    print(f"setting: {args.setting}" + (f"; baseline: {args.baseline}" if args.baseline else ""))
+    ratios, solver_options = [], {}
+    print(f"{'case':26} {'paper s':>8} {'solver median':>14} {'[min, max]':>18} {'pipeline median':>16} {'iters':>6} "
+          f"{'speedup':>8}" + (f" {'baseline s':>10} {'ours/base':>9} {'same times':>10}" if args.baseline else ""))
+    for case in (case for case in CASES if case.scenario in args.cases):
+        scenario = configured(case.scenario, args.dual_time_bound)
+        runs, baseline = [], []
+        for _ in range(args.repeat):
+            runs.append(solve_scenario(scenario, options))
+            if args.baseline:
+                baseline.append(baseline_solve(args.baseline, case.scenario, extra))
+        solver_options = runs[0].solver_options
+        solved = [run for run in runs if run.status == "solved"]
+        if not solved:
+            print(f"{case.label[:26]:26} {runs[0].status}: {runs[0].message[:80]}")
+            continue
+        solver = np.array([run.solver_time_s for run in solved])
+        pipeline = np.array([run.pipeline_time_s for run in solved])
+        median = float(np.median(solver))
+        ratio = case.paper_time_s / median if case.paper_time_s else None
+        if ratio:
+            ratios.append(ratio)
+        failed = "" if len(solved) == len(runs) else f"  ({len(runs) - len(solved)} of {len(runs)} runs failed)"
+        versus = ""
+        if args.baseline:
+            base = [b for b in baseline if b.get("status") == "solved"]
+            base_median = float(np.median([b["solver_time_s"] for b in base])) if base else float("nan")
+            agree = bool(base) and same_times(solved[0].finishing_times, base[0]["finishing_times"])
+            versus = f" {base_median:10.3f} {median / base_median:8.2f}x {'yes' if agree else 'no':>10}"
+        print(f"{case.label[:26]:26} {case.paper_time_s or float('nan'):8.3f} {median:14.3f} "
+              f"{f'[{solver.min():.3f}, {solver.max():.3f}]':>18} {float(np.median(pipeline)):16.3f} "
+              f"{solved[0].iterations:6d} {f'{ratio:.1f}x' if ratio else '–':>8}{versus}{failed}", flush=True)
+    print("solver options: " + " ".join(f"{key}={value}" for key, value in solver_options.items()))
+    geometric_mean = float(np.exp(np.mean(np.log(ratios)))) if ratios else float("nan")
     print(f"worst case speedup vs paper: {min(ratios):.1f}x" if ratios else "no case solved")
-    print(f"Table I speedup vs paper (geometric mean): {geo:.1f}x")
+    print(f"Table I speedup vs paper (geometric mean): {geometric_mean:.1f}x")
 
 
 if __name__ == "__main__":

@@ -2,8 +2,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 
 from ..errors import ModelgenError
 
@@ -23,12 +27,30 @@ def main(argv: list[str] | None = None) -> int:
     """Run one sub-command; user errors print ``modelgen: <message>`` and exit 2."""
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with _sigterm_as_exit():
+            return int(args.func(args) or 0)
     except ModelgenError as error:
         print(f"modelgen: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         return 0
+
+
+@contextlib.contextmanager
+def _sigterm_as_exit() -> Iterator[None]:
+    """SIGTERM unwinds like Ctrl-C, so that a running solver is stopped on the way out (exit 143)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

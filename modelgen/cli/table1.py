@@ -1,9 +1,11 @@
 """``modelgen table1 [--out DIR]``: reproduce the paper's Table I and Fig. 3 in one command.
 
-Builds, writes, solves and checks the three Table I cases and the Fig. 3 scenario with
-``modelgen solve``'s pipeline, one progress line per stage; writes into DIR a subfolder per case
-(commented ``.nl`` with ``.row``/``.col``, ``.sol``, log, PNG figures, the case's ``results.json``),
-``results.json`` with every case, and ``report.md`` / ``report.html``; prints the table.
+Solves the three Table I cases and the Fig. 3 scenario with :func:`modelgen.trajectory.solve_scenario`
+twice: in the paper's setting (which the speed-up compares) and in the default one (rounds,
+certificates, refinement), one progress line per stage. Writes into DIR a subfolder per case
+(commented ``.nl`` with ``.row``/``.col``, ``.sol``, log, PNG figures, the case's ``results.json``;
+the default setting's files in ``default/`` beneath it), ``results.json`` with every case, and
+``report.md`` / ``report.html``; prints the table.
 """
 from __future__ import annotations
 
@@ -13,7 +15,9 @@ from pathlib import Path
 
 from .. import solvers
 from ..report import table1
-from . import solve
+from ..runner import STOP_GRACE_S
+from ..trajectory.pipeline import SolveOptions, solve_scenario
+from .solve import stage_printer
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,30 +27,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--solver", help="AMPL solver name or path (default solver_bin/bin/ipopt)")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", help="solver option (repeatable)")
     parser.add_argument("--cases", nargs="+", choices=[c.scenario for c in table1.CASES], help="only these cases")
+    parser.add_argument("--timeout", type=float, help="wall-clock limit per case, seconds")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     parser.set_defaults(func=run_command)
-
-
-def _solve_args(scenario: str, out: Path, args: argparse.Namespace) -> argparse.Namespace:
-    """The arguments ``modelgen solve`` would get for one case."""
-    parser = argparse.ArgumentParser()
-    solve.register(parser.add_subparsers())
-    argv = ["solve", scenario, "--out", str(out)] + [a for o in args.option for a in ("--option", o)]
-    if args.solver:
-        argv += ["--solver", args.solver]
-    if args.no_plots:
-        argv.append("--no-plots")
-    return parser.parse_args(argv)
 
 
 def run_command(args: argparse.Namespace) -> int:
     cases = [c for c in table1.CASES if not args.cases or c.scenario in args.cases]
     args.out.mkdir(parents=True, exist_ok=True)
+    options = solvers.parse_options(args.option)
     entries = []
     for number, case in enumerate(cases, start=1):
         print(f"== case {number}/{len(cases)}: {case.label} ({case.scenario})", flush=True)
-        results = solve.run_pipeline(_solve_args(case.scenario, args.out / case.scenario, args))
-        entries.append(table1.case_entry(case, results))
+        common = {"solver": args.solver, "solver_options": options, "time_limit": args.timeout,
+                  "stop_grace": STOP_GRACE_S, "plots": not args.no_plots}
+        paper = solve_scenario(case.scenario, SolveOptions(out_dir=args.out / case.scenario, paper=True, **common),
+                               stage_printer())
+        default = solve_scenario(case.scenario, SolveOptions(out_dir=args.out / case.scenario / "default", **common),
+                                 stage_printer())
+        entries.append(table1.case_entry(case, paper.to_json(), default.to_json()))
     solver = str(solvers.find_solver(args.solver))
     summary = {"cases": entries, "machine": table1.machine(), "solver": f"{solver} ({table1.solver_version(solver)})",
                "paper_machine": table1.PAPER_MACHINE}
@@ -54,4 +53,5 @@ def run_command(args: argparse.Namespace) -> int:
     print()
     sys.stdout.write(table1.terminal_table(summary))
     print(f"\nwrote {paths['results']}, {paths['markdown']}, {paths['html']}")
-    return 0 if all(e["status"] == "solved" for e in entries) else 1
+    return 0 if all(e["status"] == "solved" and e["default"]["status"] in ("solved", "solved_doubtful")
+                    for e in entries) else 1

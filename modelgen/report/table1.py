@@ -34,12 +34,23 @@ CASES: tuple[PaperCase, ...] = (
 PAPER_MACHINE = "AMPL + IPOPT on a 3.4 GHz quad-core desktop PC with 3 GB of RAM (about 2013)"
 
 
-def case_entry(case: PaperCase, results: dict[str, Any]) -> dict[str, Any]:
-    """``modelgen solve``'s results plus the paper's figures and the speed-up over them."""
-    solver_time = results.get("solver_time_s")
+DEFAULT_FIELDS = ("status", "rounds", "refinement_passes", "refinement_note", "pairs_in_nlp", "pairs_certified",
+                  "pairs_uncertified", "iterations", "solver_time_s", "pipeline_time_s", "finishing_times",
+                  "min_separation_ratio", "min_separation_ratio_poly", "solver_options", "files")
+
+
+def case_entry(case: PaperCase, paper: dict[str, Any], default: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The paper's setting's results, with the paper's figures and the speed-up over them, and the
+    default setting's (rounds, certificates, refinement) under ``default`` with its extra pipeline time."""
+    solver_time = paper.get("solver_time_s")
     speedup = case.paper_time_s / solver_time if case.paper_time_s and solver_time else None
-    return {**results, "label": case.label, "paper_time_s": case.paper_time_s,
-            "paper_finishing_times": case.paper_finishing_times, "speedup": speedup}
+    entry = {**paper, "label": case.label, "paper_time_s": case.paper_time_s,
+             "paper_finishing_times": case.paper_finishing_times, "speedup": speedup}
+    if default is not None:
+        entry["default"] = {key: default.get(key) for key in DEFAULT_FIELDS}
+        both = (default.get("pipeline_time_s"), paper.get("pipeline_time_s"))
+        entry["default"]["extra_time_s"] = both[0] - both[1] if None not in both else None
+    return entry
 
 
 def machine() -> dict[str, Any]:
@@ -79,6 +90,25 @@ def _times(values: dict[str, float] | None) -> str:
     return ", ".join(f"{k} {v:.1f}" for k, v in values.items())
 
 
+def default_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
+    """Formatted cells of the default setting's table, one row per case that ran it."""
+    rows = []
+    for c in cases:
+        d = c.get("default")
+        if d is None:
+            continue
+        rows.append({
+            "case": c["label"], "status": d["status"], "rounds": str(len(d["rounds"] or [])),
+            "passes": _fmt(d["refinement_passes"]), "in_nlp": _fmt(d["pairs_in_nlp"]),
+            "certified": _fmt(d["pairs_certified"]), "uncertified": _fmt(d["pairs_uncertified"]),
+            "solver": _fmt(d["solver_time_s"]), "pipeline": _fmt(d["pipeline_time_s"]),
+            "extra": _fmt(d["extra_time_s"]), "separation": _fmt(d["min_separation_ratio"]),
+            "separation_poly": _fmt(d["min_separation_ratio_poly"]), "finishing": _times(d["finishing_times"]),
+            "note": d["refinement_note"] or "",
+        })
+    return rows
+
+
 def table_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
     """Formatted cells of the table, one row per case."""
     return [{
@@ -111,7 +141,7 @@ def _figures(case: dict[str, Any], out: Path) -> list[dict[str, str]]:
 def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
     """``report.md``, the self-contained ``report.html`` and ``results.json`` in ``out``."""
     rows = table_rows(summary["cases"])
-    context = {"summary": summary, "rows": rows, "paper_machine": PAPER_MACHINE,
+    context = {"summary": summary, "rows": rows, "defaults": default_rows(summary["cases"]), "paper_machine": PAPER_MACHINE,
                "figures": {c["scenario"]: _figures(c, out) for c in summary["cases"]}}
     paths = {"markdown": out / "report.md", "html": out / "report.html", "results": out / "results.json"}
     paths["markdown"].write_text(render_template("table1_report.md.j2", **context))
@@ -122,4 +152,5 @@ def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
 
 def terminal_table(summary: dict[str, Any]) -> str:
     """The table as fixed-width text for the terminal."""
-    return render_template("table1_terminal.txt.j2", rows=table_rows(summary["cases"]), summary=summary)
+    return render_template("table1_terminal.txt.j2", rows=table_rows(summary["cases"]),
+                           defaults=default_rows(summary["cases"]), summary=summary)

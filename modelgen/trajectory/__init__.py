@@ -1,5 +1,9 @@
 """The paper's method on top of the modelling layer: collocation, 4-D obstacles, multi-vehicle avoidance.
 
 Data flow: scenario file -> :mod:`problem` (one Model) -> solve -> :mod:`solution` trajectories ->
-:mod:`checks` (dense-grid separation, obstacle incursion, re-integration) -> plots.
+:mod:`checks` (dense-grid separation, obstacle incursion, re-integration) -> plots, all driven by
+:func:`solve_scenario` in :mod:`pipeline`.
 """
+from modelgen.trajectory.pipeline import STAGES, ScenarioResult, SolveOptions, solve_scenario
+
+__all__ = ["STAGES", "ScenarioResult", "SolveOptions", "solve_scenario"]

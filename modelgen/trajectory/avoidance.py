@@ -5,6 +5,10 @@ interval of evaluation points ``[k, k+1]`` for an obstacle (two corners), one pa
 ``([k, k+1] of a, [j, j+1] of b)`` for two vehicles (four corners, the paper's Theorem). The
 relative vectors ``z`` are computed by the same functions for numpy arrays (initial duals,
 checks) and for modelgen expressions (the NLP). All quantities here are scaled.
+
+All interval pairs of all vehicle pairs form one table of rows ``(a, b, k, j)`` and one family
+per corner, the way AMPL declares ``subject to c {(a,b,k,j) in PAIRS}: ...``: positions and times
+of every vehicle are gathered by model-wide variable indices.
 """
 from __future__ import annotations
 
@@ -13,6 +17,9 @@ from typing import Any
 
 import numpy as np
 
+import modelgen as mg
+from modelgen.model.expr import VarRef
+from modelgen.trajectory import certify
 from modelgen.trajectory.polar import Ball, Polytope, SpaceTimeSet, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
 from modelgen.trajectory.transcription import Scaling, VehicleNLP
@@ -99,7 +106,7 @@ def add_polar_rows(m: Any, prefix: str, cset: SpaceTimeSet, y: Any, aux: Any) ->
 
 def add_obstacle(m: Any, veh: VehicleNLP, obs: Obstacle4D) -> tuple[Any, Any]:
     """Duals ``y_k`` (one per interval) and constraints (16), (18) for one vehicle and one obstacle."""
-    ne = veh.grid.ne
+    ne = veh.ne
     k = np.arange(ne - 1)
     prefix = f"obs_{veh.name}_{obs.name}"
     y = m.var(f"y_{prefix}", shape=(ne - 1, obs.cset.dual_dim))
@@ -111,44 +118,68 @@ def add_obstacle(m: Any, veh: VehicleNLP, obs: Obstacle4D) -> tuple[Any, Any]:
     return y, aux
 
 
-def interval_pairs(ne_a: int, ne_b: int, window_a: tuple[float, float, float, float],
-                   window_b: tuple[float, float, float, float], prune: bool) -> np.ndarray:
-    """Interval pairs ``(k, j)`` to constrain, as an ``(M, 2)`` array.
+def interval_pairs(eval_s: list[np.ndarray], t0: np.ndarray, duration_min: np.ndarray, duration_max: np.ndarray,
+                   prune: bool, eps: float = 1e-6) -> np.ndarray:
+    """Every interval pair ``(a, b, k, j)``, ``a < b``, as an ``(M, 4)`` array (the paper's all-pairs NLP).
 
-    ``window = (t0, T_min, T_max, eps)``: with pruning, a pair is dropped when interval ``k`` of
-    ``a`` and interval ``j`` of ``b`` cannot overlap in time for any admissible durations (with a
-    margin ``eps``); such a pair can never conflict, and a dual with only a time component always
-    satisfies its four constraints, so dropping it removes no feasible trajectory.
+    With pruning, a pair is dropped when interval ``k`` of ``a`` and interval ``j`` of ``b`` cannot
+    overlap in time for any admissible durations (with a margin ``eps``); such a pair can never
+    conflict, and a dual with only a time component always satisfies its four constraints, so
+    dropping it removes no feasible trajectory.
     """
-    k, j = np.meshgrid(np.arange(ne_a - 1), np.arange(ne_b - 1), indexing="ij")
-    k, j = k.ravel(), j.ravel()
-    if not prune:
-        return np.column_stack([k, j])
-    lo_a, hi_a = _interval_span(ne_a, k, window_a)
-    lo_b, hi_b = _interval_span(ne_b, j, window_b)
-    eps = max(window_a[3], window_b[3])
-    keep = (lo_a <= hi_b + eps) & (lo_b <= hi_a + eps)
-    return np.column_stack([k[keep], j[keep]])
+    pairs = certify.all_interval_pairs([len(s) for s in eval_s])
+    if prune and len(pairs):
+        pairs = pairs[~certify.never_overlap(pairs, eval_s, t0, duration_min, duration_max, eps)]
+    return pairs
 
 
-def _interval_span(ne: int, k: np.ndarray, window: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Earliest start and latest end of interval ``k`` over ``T ∈ [T_min, T_max]``."""
-    t0, t_min, t_max, _ = window
-    s = np.linspace(0.0, 1.0, ne)
-    return t0 + s[k] * t_min, t0 + s[k + 1] * t_max
+class EvalTable:
+    """Positions and times at the evaluation points of all vehicles, gathered by global row numbers.
+
+    Row ``offsets[a] + k`` is evaluation point ``k`` of vehicle ``a``; ``position(axis, rows)`` and
+    ``time(rows)`` are one expression each for any mix of vehicles.
+    """
+
+    def __init__(self, m: Any, vehicles: list[VehicleNLP], axes: tuple[str, ...], T: Any):
+        self.model, self.axes, self.T = m, axes, T
+        self.offsets = np.concatenate([[0], np.cumsum([v.ne for v in vehicles])]).astype(np.int64)
+        self.vehicle = np.concatenate([np.full(v.ne, v.index) for v in vehicles])
+        self.s = np.concatenate([v.eval_s for v in vehicles])
+        self.t0 = np.concatenate([np.full(v.ne, v.t0) for v in vehicles])
+        self.terms = {axis: _stack([v.position_terms(axis) for v in vehicles]) for axis in axes}
+
+    def rows(self, vehicle: np.ndarray, k: np.ndarray) -> np.ndarray:
+        return self.offsets[vehicle] + k
+
+    def position(self, axis: str, rows: np.ndarray) -> Any:
+        index, weights = self.terms[axis]
+        if index.shape[1] == 1:
+            return VarRef(index[rows, 0], self.model)
+        return mg.sum(weights[rows] * VarRef(index[rows], self.model), axis=-1)
+
+    def time(self, rows: np.ndarray) -> Any:
+        return self.t0[rows] + self.s[rows] * self.T[self.vehicle[rows]]
 
 
-def add_pair(m: Any, va: VehicleNLP, vb: VehicleNLP, zone: Zone, pairs: np.ndarray) -> Any:
-    """Duals ``y_kj(a, b)`` and the four corner constraints of the Theorem, one family per corner."""
-    prefix = f"pair_{va.name}_{vb.name}"
+def _stack(terms: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenate per-vehicle ``(index, weights)`` tables, padding narrower ones with zero weights."""
+    width = max(index.shape[1] for index, _ in terms)
+    index = np.concatenate([np.pad(i, ((0, 0), (0, width - i.shape[1])), mode="edge") for i, _ in terms])
+    weights = np.concatenate([np.pad(w, ((0, 0), (0, width - w.shape[1]))) for _, w in terms])
+    return index, weights
+
+
+def add_pairs(m: Any, table: EvalTable, zone: Zone, pairs: np.ndarray) -> Any:
+    """Duals ``y`` (one per row of ``pairs``) and the four corner families of the Theorem for all rows at once."""
     d = zone.cset.dual_dim
     lb = np.full((len(pairs), d), -np.inf)
     ub = np.full((len(pairs), d), np.inf)
     lb[:, -1], ub[:, -1] = -zone.dual_time_bound, zone.dual_time_bound
-    y = m.var(f"y_{prefix}", shape=(len(pairs), d), lb=lb, ub=ub)
-    add_polar_rows(m, prefix, zone.cset, y, None)
+    y = m.var("y_pairs", shape=(len(pairs), d), lb=lb, ub=ub)
+    add_polar_rows(m, "pairs", zone.cset, y, None)
     for oa, ob in PAIR_CORNERS:
-        ka, jb = pairs[:, 0] + oa, pairs[:, 1] + ob
-        z = pair_relative(va.position(zone.axes, ka), va.time(ka), vb.position(zone.axes, jb), vb.time(jb))
-        m.subject_to(f"{prefix}_c{oa}{ob}", dot_rows(y, z) >= 1.0)
+        ra, rb = table.rows(pairs[:, 0], pairs[:, 2] + oa), table.rows(pairs[:, 1], pairs[:, 3] + ob)
+        z = pair_relative([table.position(x, ra) for x in zone.axes], table.time(ra),
+                          [table.position(x, rb) for x in zone.axes], table.time(rb))
+        m.subject_to(f"pairs_c{oa}{ob}", dot_rows(y, z) >= 1.0)
     return y

@@ -17,12 +17,15 @@ from modelgen.trajectory.initial import initial_duals
 from modelgen.trajectory.nodes import Grid, make_grid
 from modelgen.trajectory.scenario import Discretisation, Scenario
 from modelgen.trajectory.solution import Trajectory
-from modelgen.trajectory.transcription import Scaling, VehicleNLP, add_vehicle
+from modelgen.trajectory.transcription import Scaling, VehicleNLP, add_vehicles
 
 
 @dataclass
 class Problem:
-    """The model and the index maps needed to read trajectories and duals back out of it."""
+    """The model and the index maps needed to read trajectories and duals back out of it.
+
+    ``pairs`` holds the interval pairs ``(a, b, k, j)`` in the NLP, one row per dual of ``pair_y``.
+    """
 
     scenario: Scenario
     model: Any
@@ -33,43 +36,65 @@ class Problem:
     obstacles: list[av.Obstacle4D]
     zone: av.Zone | None
     obstacle_duals: dict[tuple[int, int], tuple[Any, Any]] = field(default_factory=dict)
-    pair_duals: dict[tuple[int, int], tuple[Any, np.ndarray]] = field(default_factory=dict)
+    pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=np.int64))
+    pair_y: Any = None
 
     @property
     def n_pair_intervals(self) -> int:
-        """Interval pairs kept over all vehicle pairs (fewer with pruning)."""
-        return int(sum(len(p) for _, p in self.pair_duals.values()))
+        """Interval pairs in the NLP, over all vehicle pairs."""
+        return len(self.pairs)
+
+    @property
+    def zone_distance(self) -> float:
+        """The separation distance in scaled units."""
+        return self.scenario.separation.distance / self.scaling.length
+
+    @property
+    def eval_s(self) -> list[np.ndarray]:
+        """Every vehicle's evaluation points in normalised time."""
+        return [v.eval_s for v in self.vehicles]
 
 
-def build(scenario: Scenario, disc: Discretisation | None = None) -> Problem:
-    """Build the NLP of ``scenario`` (optionally with another discretisation)."""
+def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[np.ndarray] | None = None,
+          pairs: np.ndarray | None = None) -> Problem:
+    """Build the NLP of ``scenario`` (optionally with another discretisation).
+
+    ``eval_s``: each vehicle's evaluation points (default: the discretisation's uniform ones);
+    ``pairs``: the interval pairs to constrain (default: all of them, pruned if the scenario says so).
+    """
     disc = disc or scenario.discretisation
     grid = make_grid(disc.elements, disc.nodes, disc.eval_points, disc.family)
     scaling = Scaling(scenario.length, scenario.time)
     m = mg.Model(scenario.name)
     specs = scenario.vehicles
+    eval_s = eval_s if eval_s is not None else [grid.eval_s] * len(specs)
     T = m.var("T", shape=len(specs), lb=[v.duration[0] / scaling.time for v in specs],
               ub=[v.duration[1] / scaling.time for v in specs])
-    vehicles = [add_vehicle(m, a, v, grid, scaling, T[a]) for a, v in enumerate(specs)]
+    explicit = disc.eval_states == "explicit"
+    vehicles = add_vehicles(m, specs, grid, scaling, T, eval_s, explicit)
     obstacles = [av.scaled_obstacle(o, scaling) for o in scenario.obstacles]
     zone = av.scaled_zone(scenario.separation, scaling) if scenario.separation else None
     prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone)
     for a, veh in enumerate(vehicles):
         for o, obs in enumerate(obstacles):
             prob.obstacle_duals[a, o] = av.add_obstacle(m, veh, obs)
-    if zone is not None:
-        for a in range(len(vehicles)):
-            for b in range(a + 1, len(vehicles)):
-                pairs = av.interval_pairs(grid.ne, grid.ne, _window(vehicles[a]), _window(vehicles[b]), zone.prune)
-                if len(pairs):
-                    prob.pair_duals[a, b] = (av.add_pair(m, vehicles[a], vehicles[b], zone, pairs), pairs)
+    if zone is not None and len(vehicles) > 1:
+        prob.pairs = all_pairs(prob) if pairs is None else np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
+        if len(prob.pairs):
+            prob.pair_y = av.add_pairs(m, av.EvalTable(m, vehicles, zone.axes, T), zone, prob.pairs)
     _objective(m, prob, scenario)
     return prob
 
 
-def _window(veh: VehicleNLP) -> tuple[float, float, float, float]:
-    lo, hi = veh.spec.duration
-    return veh.t0, lo / veh.scaling.time, hi / veh.scaling.time, 1e-6
+def all_pairs(prob: Problem) -> np.ndarray:
+    """Every interval pair of every vehicle pair, less those that can never overlap in time when pruning."""
+    return av.interval_pairs(prob.eval_s, *windows(prob), prob.zone.prune)
+
+
+def windows(prob: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Start times and the bounds on the durations of the vehicles, scaled: ``(t0, T_min, T_max)``."""
+    t0 = np.array([v.t0 for v in prob.vehicles])
+    return t0, np.asarray(prob.T.lb, dtype=float), np.asarray(prob.T.ub, dtype=float)
 
 
 def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
@@ -91,26 +116,40 @@ def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
 def initialise(prob: Problem, guesses: list[Trajectory]) -> None:
     """Start values of every variable from the guesses, duals included (never zero duals)."""
     L, Tr = prob.scaling.length, prob.scaling.time
+    guesses = [replace(g, eval_s=v.eval_s) for v, g in zip(prob.vehicles, guesses)]
     for veh, g in zip(prob.vehicles, guesses):
         veh.X.init = np.clip(g.X / veh.x_scale[:, None], veh.X.lb, veh.X.ub)
         veh.U.init = np.clip(g.U / veh.u_scale[:, None], veh.U.lb, veh.U.ub)
     prob.T.init = np.clip([g.T / Tr for g in guesses], prob.T.lb, prob.T.ub)
-    ne = prob.grid.ne
     for (a, o), (y, aux) in prob.obstacle_duals.items():
         obs, g = prob.obstacles[o], guesses[a]
-        k = np.arange(ne - 1)
+        k = np.arange(prob.vehicles[a].ne - 1)
         corners = np.array([np.column_stack(obs.relative(*_scaled_eval(g, obs.axes, k + off, L, Tr)))
                             for (off,) in av.OBSTACLE_CORNERS])
         y.init = initial_duals(obs.cset, corners)
         if aux is not None:
             aux.init = np.abs(y.init[:, -1:])
-    for (a, b), (y, pairs) in prob.pair_duals.items():
-        ga, gb = guesses[a], guesses[b]
-        corners = np.array([
-            np.column_stack(av.pair_relative(*_scaled_eval(ga, prob.zone.axes, pairs[:, 0] + oa, L, Tr),
-                                             *_scaled_eval(gb, prob.zone.axes, pairs[:, 1] + ob, L, Tr)))
-            for oa, ob in av.PAIR_CORNERS])
-        y.init = initial_duals(prob.zone.cset, corners, time_cap=min(_time_cap(prob), prob.zone.dual_time_bound))
+    for veh, g in zip(prob.vehicles, guesses):
+        if veh.R is not None:
+            veh.R.init = g.eval_states()[g.axis_rows(veh.position_names)] / L
+    if prob.pair_y is not None:
+        prob.pair_y.init = pair_duals_from(prob, guesses)
+
+
+def pair_duals_from(prob: Problem, trajs: list[Trajectory]) -> np.ndarray:
+    """Start values of the pair duals from trajectories: a separating direction at the four corners of each row."""
+    L, Tr = prob.scaling.length, prob.scaling.time
+    pairs = prob.pairs
+    trajs = [replace(tr, eval_s=v.eval_s) for v, tr in zip(prob.vehicles, trajs)]
+    points = [_scaled_eval(tr, prob.zone.axes, np.arange(v.ne), L, Tr) for v, tr in zip(prob.vehicles, trajs)]
+    offsets = np.concatenate([[0], np.cumsum([v.ne for v in prob.vehicles])])
+    positions = np.concatenate([np.array(p) for p, _ in points], axis=1)
+    times = np.concatenate([t for _, t in points])
+    corners = []
+    for oa, ob in av.PAIR_CORNERS:
+        ra, rb = offsets[pairs[:, 0]] + pairs[:, 2] + oa, offsets[pairs[:, 1]] + pairs[:, 3] + ob
+        corners.append(np.column_stack(av.pair_relative(list(positions[:, ra]), times[ra], list(positions[:, rb]), times[rb])))
+    return initial_duals(prob.zone.cset, np.array(corners), time_cap=min(_time_cap(prob), prob.zone.dual_time_bound))
 
 
 def _time_cap(prob: Problem) -> float:
@@ -132,13 +171,14 @@ def trajectories(prob: Problem, value: Callable[[Any], np.ndarray]) -> list[Traj
     """Trajectories in user units from ``value(var) -> array`` (e.g. ``Result.value``)."""
     T = np.asarray(value(prob.T), float) * prob.scaling.time
     return [Trajectory(v.name, v.spec.model, v.spec.params, prob.grid, v.spec.start_time, float(T[a]),
-                       np.asarray(value(v.X)) * v.x_scale[:, None], np.asarray(value(v.U)) * v.u_scale[:, None])
-            for a, v in enumerate(prob.vehicles)]
+                       np.asarray(value(v.X)) * v.x_scale[:, None], np.asarray(value(v.U)) * v.u_scale[:, None],
+                       v.eval_s) for a, v in enumerate(prob.vehicles)]
 
 
 def with_discretisation(scenario: Scenario, elements: int | None = None, nodes: int | None = None,
                         eval_points: int | None = None, family: str | None = None) -> Scenario:
     """A copy of ``scenario`` with some discretisation settings overridden (None keeps them)."""
     d = scenario.discretisation
-    new = Discretisation(elements or d.elements, nodes or d.nodes, eval_points or d.eval_points, family or d.family)
+    new = replace(d, elements=elements or d.elements, nodes=nodes or d.nodes, eval_points=eval_points or d.eval_points,
+                  family=family or d.family)
     return replace(scenario, discretisation=new)

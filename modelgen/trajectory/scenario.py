@@ -23,11 +23,8 @@ from modelgen.trajectory.vehicles import MODELS, VehicleModel
 OBSTACLE_SHAPES = ("box", "disk", "ball", "polygon")
 ZONE_SHAPES = ("disk", "box")
 INITIAL_METHODS = ("straight", "potential")
-# The driver's sparse LDL^T (solver_bin/README.md): on these KKT systems MUMPS spends most of
-# its time in per-call overhead (Table I case 1: 0.1 s against 0.03 s; a 16-vehicle ring: 75 s
-# against 19 s).  With MUMPS (linear_solver=mumps), set mumps_pivot_order=2: its automatic
-# choice switches to METIS on large avoidance problems and orders them badly.
-IPOPT_DEFAULTS = {"linear_solver": "ldlt"}
+EVAL_STATES = ("explicit", "substitute")
+AVOIDANCE_MODES = ("rounds", "all")
 
 
 NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -73,6 +70,25 @@ class Discretisation:
     nodes: int
     eval_points: int
     family: str
+    eval_states: str = "explicit"
+
+
+@dataclass(frozen=True)
+class AvoidanceSpec:
+    """How the pairwise avoidance enters the NLP: all interval pairs (the paper's), or in rounds."""
+
+    mode: str = "rounds"
+    margin: float = 2.0
+    max_rounds: int = 12
+
+
+@dataclass(frozen=True)
+class RefinementSpec:
+    """Evaluation points added where the flown polynomials come closer than ``threshold`` separations."""
+
+    enabled: bool = True
+    threshold: float = 0.99
+    max_passes: int = 4
 
 
 @dataclass(frozen=True)
@@ -88,8 +104,10 @@ class Scenario:
     separation: SeparationSpec | None
     initial: str
     effort: float
-    solver: str
+    solver: str | None
     solver_options: dict[str, Any] = field(default_factory=dict)
+    avoidance: AvoidanceSpec = AvoidanceSpec()
+    refinement: RefinementSpec = RefinementSpec()
 
 
 def bundled_names() -> list[str]:
@@ -187,7 +205,7 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
     """Validate a scenario's raw mapping; every error names ``source`` and the offending field."""
     r = _Reader(source)
     r.unknown(raw, {"name", "description", "scaling", "discretisation", "vehicles", "obstacles",
-                    "separation", "initial", "objective", "solver"}, "")
+                    "separation", "initial", "objective", "solver", "avoidance", "refinement"}, "")
     scaling = r.table(raw, "scaling", "")
     r.unknown(scaling, {"length", "time"}, "scaling")
     vehicles_raw = raw.get("vehicles")
@@ -212,9 +230,9 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
     solver = r.table(raw, "solver", "")
     r.unknown(solver, {"name", "options"}, "solver")
     options = r.table(solver, "options", "solver")
-    name = str(solver.get("name", "ipopt"))
-    if name == "ipopt":
-        options = {**IPOPT_DEFAULTS, **options}
+    name = solver.get("name")
+    if name is not None and not isinstance(name, str):
+        raise r.fail("solver.name", f"must be a string, got {name!r}")
     desc = raw.get("description", "")
     if not isinstance(desc, str):
         raise r.fail("description", "must be a string")
@@ -227,16 +245,37 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
         initial=r.choice(initial, "method", "initial", INITIAL_METHODS, "straight"),
         effort=r.number(objective, "effort", "objective", 0.0),
         solver=name, solver_options=dict(options),
+        avoidance=_avoidance(r, r.table(raw, "avoidance", "")),
+        refinement=_refinement(r, r.table(raw, "refinement", "")),
     )
+
+
+def _avoidance(r: _Reader, raw: dict) -> AvoidanceSpec:
+    w, default = "avoidance", AvoidanceSpec()
+    r.unknown(raw, {"mode", "margin", "max_rounds"}, w)
+    return AvoidanceSpec(mode=r.choice(raw, "mode", w, AVOIDANCE_MODES, default.mode),
+                         margin=r.number(raw, "margin", w, default.margin, positive=True),
+                         max_rounds=r.integer(raw, "max_rounds", w, default.max_rounds, 1))
+
+
+def _refinement(r: _Reader, raw: dict) -> RefinementSpec:
+    w, default = "refinement", RefinementSpec()
+    r.unknown(raw, {"enabled", "threshold", "max_passes"}, w)
+    enabled = raw.get("enabled", default.enabled)
+    if not isinstance(enabled, bool):
+        raise r.fail(f"{w}.enabled", f"must be true or false, got {enabled!r}")
+    return RefinementSpec(enabled=enabled, threshold=r.number(raw, "threshold", w, default.threshold, positive=True),
+                          max_passes=r.integer(raw, "max_passes", w, default.max_passes, 0))
 
 
 def _discretisation(r: _Reader, raw: dict) -> Discretisation:
     w = "discretisation"
-    r.unknown(raw, {"elements", "nodes", "eval_points", "family"}, w)
+    r.unknown(raw, {"elements", "nodes", "eval_points", "family", "eval_states"}, w)
     return Discretisation(
         elements=r.integer(raw, "elements", w, 2, 1), nodes=r.integer(raw, "nodes", w, 5, 2),
         eval_points=r.integer(raw, "eval_points", w, 7, 2),
         family=r.choice(raw, "family", w, NODE_FAMILIES, "cgl"),
+        eval_states=r.choice(raw, "eval_states", w, EVAL_STATES, Discretisation.eval_states),
     )
 
 

@@ -16,7 +16,10 @@ from modelgen.trajectory.vehicles import VehicleModel
 
 @dataclass
 class Trajectory:
-    """States at the shared nodes ``X`` (nx × n_nodes) and controls per slot ``U`` (nu × n_colloc)."""
+    """States at the shared nodes ``X`` (nx × n_nodes) and controls per slot ``U`` (nu × n_colloc).
+
+    ``eval_s``: the evaluation points in normalised time, when they differ from the grid's.
+    """
 
     name: str
     model: VehicleModel
@@ -26,6 +29,12 @@ class Trajectory:
     T: float
     X: np.ndarray
     U: np.ndarray
+    eval_s: np.ndarray | None = None
+
+    @property
+    def eval_fractions(self) -> np.ndarray:
+        """This vehicle's evaluation points in normalised time (the grid's uniform ones unless refined)."""
+        return self.grid.eval_s if self.eval_s is None else self.eval_s
 
     @property
     def tf(self) -> float:
@@ -45,7 +54,7 @@ class Trajectory:
 
     @property
     def eval_times(self) -> np.ndarray:
-        return self.t0 + self.grid.eval_s * self.T
+        return self.t0 + self.eval_fractions * self.T
 
     def axis_rows(self, axes: tuple[str, ...]) -> list[int]:
         return [self.model.state_names.index(a) for a in axes]
@@ -60,7 +69,7 @@ class Trajectory:
 
     def eval_states(self) -> np.ndarray:
         """States at the evaluation points (nx × ne)."""
-        return self.X @ self.grid.E_state.T
+        return self.X @ self.grid.state_matrix(self.eval_fractions).T
 
     def poly_positions(self, t: np.ndarray, axes: tuple[str, ...]) -> np.ndarray:
         return self.states_at(t)[self.axis_rows(axes)]

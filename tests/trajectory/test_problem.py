@@ -1,4 +1,6 @@
 """The assembled NLP: sizes, the T/2 dynamics factor, pruning, duals and user-added vehicle models."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -20,19 +22,58 @@ def _two_vehicles(**sep):
     }, "test", "two")
 
 
-def test_sizes_follow_the_formulation():
-    s = sc.load("table1_case1")
+def _with_states(s, eval_states):
+    return replace(s, discretisation=replace(s.discretisation, eval_states=eval_states))
+
+
+@pytest.mark.parametrize("eval_states", sc.EVAL_STATES)
+def test_sizes_follow_the_formulation(eval_states):
+    s = _with_states(sc.load("table1_case1"), eval_states)
     prob = problem.build(s)
     g = prob.grid
     na, nx, nu, ne = 2, 4, 2, g.ne
     pairs = (ne - 1) ** 2
-    n_vars = na * (nx * g.n_nodes + nu * g.n_colloc) + na + pairs * 3
+    explicit = 2 * ne if eval_states == "explicit" else 0   # x, y at every evaluation point, and R = E·X
+    n_vars = na * (nx * g.n_nodes + nu * g.n_colloc + explicit) + na + pairs * 3
     assert prob.model.n_vars == n_vars
     # dynamics, 2 path constraints at nodes and at eval points, vx/vy bounds at eval points,
     # per pair: disk polar rows + 4 corners per interval pair
-    n_cons = na * (nx * g.n_colloc + 2 * (g.n_colloc + ne) + 2 * ne) + pairs * (1 + 4)
+    n_cons = na * (nx * g.n_colloc + 2 * (g.n_colloc + ne) + 2 * ne + explicit) + pairs * (1 + 4)
     assert prob.model.n_cons == n_cons
     assert prob.n_pair_intervals == pairs
+
+
+def test_explicit_avoidance_rows_touch_only_their_own_states():
+    """With explicit evaluation states, a corner row holds 2 positions per axis, 2 durations and its dual (dim + 1)."""
+    from modelgen.nl.layout import layout
+
+    widths = {}
+    for eval_states in sc.EVAL_STATES:
+        prob = problem.build(_with_states(sc.load("table1_case2"), eval_states))
+        lay = layout(prob.model)
+        family = prob.model.constraints["pairs_c11"]
+        in_family = (lay.con_perm >= family.start) & (lay.con_perm < family.start + family.size)
+        counts = np.diff(lay.jacobian.indptr)[in_family]
+        widths[eval_states] = int(counts.max())
+    assert widths["explicit"] == 2 * 2 + 2 + 3
+    assert widths["substitute"] > 2 * widths["explicit"]
+
+
+@pytest.mark.parametrize("name", ["table1_case1", "table1_case3", "fig3_obstacles"])
+def test_explicit_and_substituted_states_give_the_same_constraint_values(name, tmp_path):
+    """The same point, with R = E·X, gives every shared family the same values in both forms."""
+    values = {}
+    for eval_states in sc.EVAL_STATES:
+        s = _with_states(sc.load(name), eval_states)
+        prob = problem.build(s)
+        problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
+        x = np.concatenate([var.init.reshape(-1) for var in prob.model.variables.values()])
+        from modelgen.model.evaluate import evaluate_body
+        values[eval_states] = {n: evaluate_body(f.body, x) for n, f in prob.model.constraints.items()}
+    shared = set(values["explicit"]) & set(values["substitute"])
+    assert any(n.startswith("pairs_c") for n in shared) or name == "fig3_obstacles"
+    for n in shared:
+        np.testing.assert_allclose(values["explicit"][n], values["substitute"][n], atol=1e-9, err_msg=n)
 
 
 def test_dynamics_use_half_the_duration(tmp_path):
@@ -70,13 +111,14 @@ def test_dynamics_use_half_the_duration(tmp_path):
 
 def test_pruning_drops_only_pairs_that_can_never_overlap():
     ne = 9
-    wa = (0.0, 10.0, 12.0, 1e-6)
-    wb = (6.0, 5.0, 6.0, 1e-6)
-    full = avoidance.interval_pairs(ne, ne, wa, wb, prune=False)
-    kept = avoidance.interval_pairs(ne, ne, wa, wb, prune=True)
+    wa = (0.0, 10.0, 12.0)
+    wb = (6.0, 5.0, 6.0)
+    s = np.linspace(0, 1, ne)
+    windows = [np.array([w[i] for w in (wa, wb)]) for i in range(3)]
+    full = avoidance.interval_pairs([s, s], *windows, prune=False)[:, 2:]
+    kept = avoidance.interval_pairs([s, s], *windows, prune=True)[:, 2:]
     assert 0 < len(kept) < len(full)
     kept_set = {tuple(p) for p in kept}
-    s = np.linspace(0, 1, ne)
     rng = np.random.default_rng(3)
     for k, j in full:
         if (k, j) in kept_set:
@@ -92,9 +134,9 @@ def test_initial_duals_lie_in_the_polar_set():
     s = sc.load("table1_case2")
     prob = problem.build(s)
     problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
-    for y, _ in prob.pair_duals.values():
-        assert np.all(prob.zone.cset.polar_value(y.init) <= 1 + 1e-9)
-        assert np.any(y.init != 0)
+    y = prob.pair_y
+    assert np.all(prob.zone.cset.polar_value(y.init) <= 1 + 1e-9)
+    assert np.all(np.any(y.init != 0, axis=1))
 
 
 def test_pair_duals_start_with_a_time_component_within_one_over_d():
@@ -104,7 +146,7 @@ def test_pair_duals_start_with_a_time_component_within_one_over_d():
     prob = problem.build(s)
     problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
     cap = s.length / s.separation.distance
-    t = np.concatenate([y.init[:, -1] for y, _ in prob.pair_duals.values()])
+    t = prob.pair_y.init[:, -1]
     assert np.max(np.abs(t)) <= cap + 1e-12
     assert np.max(np.abs(t)) == pytest.approx(cap)
 
@@ -133,7 +175,7 @@ def test_a_user_model_needs_no_other_change():
                                 "goal": {"x": 10, "y": 4}, "duration": [1, 50]}]}, "user", "user")
     prob = problem.build(s)
     problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
-    assert "dyn_a1_x" in prob.model.constraints
+    assert "dyn_test_single_integrator_x" in prob.model.constraints
 
 
 def test_potential_field_guess_reaches_every_goal():
@@ -148,4 +190,4 @@ def test_potential_field_guess_reaches_every_goal():
 @pytest.mark.parametrize("shape", ["disk", "box"])
 def test_zone_shapes_build(shape):
     prob = problem.build(_two_vehicles(shape=shape))
-    assert any(n.startswith("pair_a1_a2_polar") for n in prob.model.constraints)
+    assert any(n.startswith("pairs_polar") for n in prob.model.constraints)

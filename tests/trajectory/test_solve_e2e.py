@@ -32,9 +32,10 @@ def run(name, folder, *extra):
 
 @pytest.mark.parametrize("name", sorted(PAPER_TIMES))
 def test_table1_case(name, tmp_path, capsys):
-    code, r = run(name, tmp_path)
+    code, r = run(name, tmp_path, "--paper")
     printed = capsys.readouterr().out
     assert code == 0 and r["status"] == "solved"
+    assert r["avoidance"] == "all" and r["discretisation"]["eval_states"] == "substitute" and r["refinement_passes"] == 0
     paper, tol = PAPER_TIMES[name]
     for vehicle, t in paper.items():
         assert abs(r["finishing_times"][vehicle] - t) <= tol, (vehicle, r["finishing_times"])
@@ -47,6 +48,25 @@ def test_table1_case(name, tmp_path, capsys):
     assert set(r["times"]) >= {"build", "write", "solve", "read"}
     assert r["pipeline_time_s"] == pytest.approx(sum(r["times"][k] for k in ("build", "write", "solve", "read")))
     assert "\t# problem" in (tmp_path / name / f"{name}.nl").read_text()  # the commented .nl
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_TIMES))
+def test_table1_case_in_rounds_with_refinement(name, tmp_path):
+    """The default setting: the same finishing times, every left-out interval pair certified; the flown
+    polynomials separated too, except on case 3, whose fourth aircraft starts 14 m ahead of a1 at rest:
+    closing at 10 m/s with at most 4.5 m/s² of relative braking, a1 cannot keep 10 m in continuous time,
+    so refinement cannot succeed and the answer stays the paper's, flagged doubtful."""
+    code, r = run(name, tmp_path, "--no-plots")
+    paper, tol = PAPER_TIMES[name]
+    for vehicle, t in paper.items():
+        assert abs(r["finishing_times"][vehicle] - t) <= tol, (vehicle, r["finishing_times"])
+    assert r["avoidance"] == "rounds" and r["pairs_uncertified"] == 0
+    assert r["pairs_in_nlp"] + r["pairs_certified"] == len(r["trajectories"]) * (len(r["trajectories"]) - 1) // 2 * 36
+    assert r["min_separation_ratio"] >= 1 - 1e-6
+    if name == "table1_case3":
+        assert r["status"] == "solved_doubtful" and "infeasible" in r["refinement_note"] and code == 0
+    else:
+        assert r["status"] == "solved" and r["min_separation_ratio_poly"] >= 0.99 and code == 0
 
 
 def test_fig3_waits_for_the_large_obstacle(tmp_path):
@@ -78,7 +98,7 @@ def test_pruning_changes_no_solution(tmp_path):
     path.write_text(json.dumps(raw))
     results = {}
     for flag in ("--prune", "--no-prune"):
-        code, results[flag] = run(str(path), tmp_path / flag.strip("-"), flag, "--no-plots")
+        code, results[flag] = run(str(path), tmp_path / flag.strip("-"), flag, "--no-plots", "--paper")
         assert code == 0
     pruned, full = results["--prune"], results["--no-prune"]
     assert pruned["n_cons"] < full["n_cons"]

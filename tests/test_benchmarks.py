@@ -1,0 +1,45 @@
+"""Every benchmark script runs to its documented last line at its ``--smoke`` size.
+
+Each script runs as a user runs it, in a subprocess from the project's root; the Pyomo and CasADi
+peers are skipped only where those packages are not installed (the ``test``/``bench`` extras).
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from modelgen.runner import BUNDLED_SOLVER
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE_TIMEOUT_S = 120
+
+# script, the regular expression its last line matches, the packages it needs beyond modelgen,
+# and whether it runs the bundled driver
+SCRIPTS = [
+    ("nl_write.py", r"build\+write speedup vs Pyomo: \d+\.\dx", ("pyomo",), False),
+    ("solver_overhead.py", r"eval speedup vs CasADi \(geometric mean\): \d+\.\dx", ("casadi",), True),
+    ("table1.py", r"Table I speedup vs paper \(geometric mean\): \d+\.\dx", (), True),
+    ("peers.py", r"build\+write Pyomo/modelgen \(geometric mean\): \d+\.\dx", ("casadi", "pyomo"), True),
+    ("robustness.py", r"best initialisation: (straight|potential), 1/1 solved and separated", (), True),
+    ("scaling.py", r"largest N solved and certified in under 60 s: (\d+|none)", (), True),
+]
+
+
+@pytest.mark.parametrize(("script", "last_line", "packages", "driver"), SCRIPTS, ids=[s[0] for s in SCRIPTS])
+def test_smoke_run(script: str, last_line: str, packages: tuple[str, ...], driver: bool) -> None:
+    missing = [name for name in packages if importlib.util.find_spec(name) is None]
+    if missing:
+        pytest.skip(f"{', '.join(missing)} not installed (pip install -e '.[test,bench]')")
+    if driver and not os.access(BUNDLED_SOLVER, os.X_OK):
+        pytest.skip("solver_bin/bin/ipopt not built (bash solver_bin/setup.sh)")
+    run = subprocess.run([sys.executable, f"benchmarks/{script}", "--smoke"], cwd=REPO, capture_output=True,
+                         text=True, timeout=SMOKE_TIMEOUT_S)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    lines = run.stdout.strip().splitlines()
+    assert lines and re.fullmatch(last_line, lines[-1]), run.stdout[-2000:]

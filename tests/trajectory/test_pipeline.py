@@ -1,0 +1,136 @@
+"""solve_scenario: the one trajectory pipeline, its time limit, its result, and what it never does again (parse the .nl)."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modelgen import solvers
+from modelgen.errors import SolverNotFoundError
+from modelgen.nl import reader
+from modelgen.scenarios import generators
+from modelgen.trajectory import STAGES, SolveOptions, pipeline, problem, solve_scenario
+
+try:
+    solvers.find_solver()
+except SolverNotFoundError:
+    pytest.skip("solver_bin/bin/ipopt not built (bash solver_bin/setup.sh)", allow_module_level=True)
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_stages_are_reported_once_each_in_order_and_the_result_matches_results_json(tmp_path):
+    seen = []
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True),
+                             lambda stage, message, seconds: seen.append((stage, message, seconds)))
+    assert [s for s, _, _ in seen] == [s for s in STAGES if s != "plots"]
+    assert all(seconds >= 0 and message for _, message, seconds in seen)
+    assert outcome.status == "solved" and outcome.has_point
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written == json.loads(json.dumps(outcome.to_json()))
+    assert written["finishing_times"] == pytest.approx(outcome.finishing_times)
+    assert written["solver_options"]["linear_solver"] == "ldlt"   # the bundled profile's trajectory default
+    assert abs(outcome.finishing_times["a1"] - 19.0) < 0.25 and abs(outcome.finishing_times["a2"] - 11.0) < 0.25
+
+
+def test_a_temporary_folder_is_removed_and_no_files_are_claimed():
+    outcome = solve_scenario("table1_case1", SolveOptions(plots=False))
+    assert outcome.status == "solved" and outcome.files == {}
+
+
+def test_the_written_nl_is_never_parsed_again(monkeypatch, tmp_path):
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("read_nl called during a solve")
+
+    monkeypatch.setattr(reader, "read_nl", refuse)
+    monkeypatch.setattr(solvers, "read_nl", refuse)
+    outcome = solve_scenario("table1_case2", SolveOptions(out_dir=tmp_path, plots=False))
+    monkeypatch.undo()
+    assert outcome.status == "solved"
+    from_file = solvers.objective_at(reader.read_nl(tmp_path / "table1_case2.nl"), outcome.result.sol)
+    assert outcome.objective_scaled == pytest.approx(from_file, rel=1e-12)
+
+
+def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(tmp_path):
+    ring = generators.build("ring", n=12)   # about 10 s in the solver
+    start = time.perf_counter()
+    solve_scenario(ring, SolveOptions(plots=False, comments=False, solver_options={"max_iter": 0}))
+    limit = 2 * (time.perf_counter() - start) + 1.0   # past the build and write, well before the optimum
+    options = SolveOptions(out_dir=tmp_path, time_limit=limit, comments=False)
+    outcome = solve_scenario(ring, options)
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["status"] == "limit" and written["solve_result_num"] == 402
+    assert written["has_point"] and written["limit"]["stage"] == "solve"
+    assert written["min_separation_ratio"] is not None and len(written["trajectories"]) == 12
+    assert "plots" not in written["times"]   # no figures once the time is up
+    assert outcome.wall_time_s < limit + 4.0
+
+
+def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
+    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, time_limit=0.0))
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["status"] == "limit" and not written["has_point"]
+    assert written["limit"]["stage"] == "initial"
+    assert "no point was computed" in written["limit"]["message"]
+    assert written["trajectories"] == {} and written["min_separation_ratio"] is None
+
+
+def test_a_python_stage_past_the_limit_is_interrupted(monkeypatch, tmp_path):
+    def slow_build(*_args, **_kwargs):
+        time.sleep(30)
+
+    monkeypatch.setattr(problem, "build", slow_build)
+    start = time.perf_counter()
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, time_limit=0.5, stop_grace=0.5))
+    assert time.perf_counter() - start < 0.5 + 0.5 + pipeline.LIMIT_MARGIN_S + 1.0
+    assert outcome.status == "limit" and outcome.limit["stage"] == "build"   # the limit struck inside it
+    assert json.loads((tmp_path / "results.json").read_text())["status"] == "limit"
+
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_to_modelgen_solve_leaves_no_solver_behind(tmp_path, sig):
+    path = tmp_path / "ring.json"
+    path.write_text(json.dumps(generators.ring(12)))
+    command = [sys.executable, "-m", "modelgen", "solve", str(path), "--out", str(tmp_path / "out"), "--no-plots"]
+    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    solver = None
+    deadline = time.time() + 60
+    while solver is None and time.time() < deadline and process.poll() is None:
+        solver = next((c for c in _children(process.pid) if "ipopt" in Path(f"/proc/{c}/cmdline").read_text()), None)
+        time.sleep(0.05)
+    assert solver is not None, "the solver never started"
+    time.sleep(0.5)
+    process.send_signal(sig)
+    process.wait(timeout=30)
+    gone = time.time() + 5
+    while _alive(solver) and time.time() < gone:
+        time.sleep(0.05)
+    assert not _alive(solver), "the solver outlived modelgen"
+    assert process.returncode != 0
