@@ -5,9 +5,9 @@ This is the one entry point that ``modelgen solve``, ``modelgen table1`` and the
 solve; the answer is a :class:`ScenarioResult`, whose :meth:`~ScenarioResult.to_json` is the
 content of ``results.json``.
 
-The time limit covers the whole case. The solver gets what is left of it as its own wall-clock
-limit (it then returns its last point, status ``limit``); a stage in Python that overruns it is
-interrupted (in the main thread) once the solver's grace has passed too. A case stopped by its
+The time limit covers the whole case, all rounds included. The solver gets what is left of it as
+its own wall-clock limit (it then returns its last point, status ``limit``); a stage in Python
+that overruns it is interrupted (in the main thread) ``LIMIT_MARGIN_S`` later. A case stopped by its
 limit still gets its ``results.json``: status ``limit``, with the last point mapped back and
 checked, or a plain statement that there is no point.
 """
@@ -255,6 +255,7 @@ class _Case:
         self.history: list[dict[str, Any]] = []
         self.certification: rounds.Certification | None = None
         self.refinement_note: str | None = None
+        self.alarm = False
 
     def remaining(self) -> float | None:
         return None if self.deadline is None else self.deadline - time.perf_counter()
@@ -268,7 +269,7 @@ class _Case:
 
     @contextlib.contextmanager
     def limit_alarm(self) -> Iterator[None]:
-        """In the main thread, interrupt whatever runs once the limit and the solver's grace have passed."""
+        """In the main thread, interrupt a Python stage that runs past the limit (see :meth:`arm`)."""
         if self.deadline is None or threading.current_thread() is not threading.main_thread():
             yield
             return
@@ -277,12 +278,23 @@ class _Case:
             raise TimeLimitReached(f"the time limit of {self.options.time_limit:g} s was reached during the {self.stage} stage")
 
         previous = signal.signal(signal.SIGALRM, overrun)
-        signal.setitimer(signal.ITIMER_REAL, max(self.remaining(), 0.0) + self.options.stop_grace + LIMIT_MARGIN_S)
+        self.alarm = True
+        self.arm()
         try:
             yield
         finally:
+            self.alarm = False
             signal.setitimer(signal.ITIMER_REAL, 0.0)
             signal.signal(signal.SIGALRM, previous)
+
+    def arm(self, extra: float = 0.0) -> None:
+        """Set the alarm ``LIMIT_MARGIN_S + extra`` seconds past the deadline.
+
+        While the solver runs, ``extra`` is its grace: it stops by itself at the deadline and may
+        still be writing its ``.sol``.
+        """
+        if self.alarm:
+            signal.setitimer(signal.ITIMER_REAL, max(self.remaining(), 0.0) + LIMIT_MARGIN_S + extra)
 
     def timed(self, stage: str, work: Callable[[], Any], message: Callable[[Any], str]) -> Any:
         """Run one stage, record its time and report it.
@@ -392,12 +404,15 @@ class _Case:
     def run_solver(self, nlmap: Any, options: dict[str, Any]) -> Result:
         """The solver on the written NLP, with what is left of the time limit; its time and iterations count."""
         self.check_time("solve")
+        self.arm(self.options.stop_grace)
         try:
             result = solvers.solve_written(self.prob.model, nlmap, self.solver_path, options, self.remaining(), None,
                                            self.options.log or False, self.profile, self.options.stop_grace)
         except SolverTimeoutError as exc:
             raise TimeLimitReached(f"the time limit of {self.options.time_limit:g} s was reached during the solve "
                                    f"stage, and the solver wrote no .sol") from exc
+        finally:
+            self.arm()
         self.add_time("solve", result.times["solve"])
         self.iterations += result.iterations or 0
         self.solver_time += result.solver_time_s or 0.0

@@ -87,7 +87,7 @@ def test_a_python_stage_past_the_limit_is_interrupted(monkeypatch, tmp_path):
     monkeypatch.setattr(problem, "build", slow_build)
     start = time.perf_counter()
     outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, time_limit=0.5, stop_grace=0.5))
-    assert time.perf_counter() - start < 0.5 + 0.5 + pipeline.LIMIT_MARGIN_S + 1.0
+    assert time.perf_counter() - start < 0.5 + pipeline.LIMIT_MARGIN_S + 1.0
     assert outcome.status == "limit" and outcome.limit["stage"] == "build"   # the limit struck inside it
     assert json.loads((tmp_path / "results.json").read_text())["status"] == "limit"
 
