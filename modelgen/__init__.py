@@ -9,11 +9,11 @@ from .model.model import Model, VarArray
 from .nl.evaluate import evaluate_constraints, evaluate_objective
 from .nl.nlmap import NLMap
 from .nl.reader import NLProblem, read_nl
-from .nl.writer import write_nl
+from .nl.writer import NLSuffix, write_nl
 from .solvers import Result, Status, solve
 
 __all__ = [
-    "Expr", "Model", "ModelError", "ModelgenError", "NLFormatError", "NLMap", "NLProblem", "VarArray", "abs", "acos",
+    "Expr", "Model", "ModelError", "ModelgenError", "NLFormatError", "NLMap", "NLProblem", "NLSuffix", "VarArray", "abs", "acos",
     "acosh", "asin", "asinh", "atan", "atan2", "atanh", "cos", "cosh", "dot", "exp", "log", "log10", "sin",
     "Result", "Status", "sinh", "solve", "sqrt", "sum", "tan", "tanh", "evaluate_constraints", "evaluate_objective", "read_nl", "write_nl",
 ]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,8 @@ from .expr import ArrayLike, Expr, Relation, VarRef, as_expr
 from .family import Family, Objective, instance_label, flatten
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
+_SUFFIX_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+INT32 = np.iinfo(np.int32)
 
 
 def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:
@@ -24,13 +27,17 @@ def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:
 
 
 class VarArray(VarRef):
-    """An indexed array of decision variables with bounds, initial values and fixings."""
+    """An indexed array of decision variables with bounds, initial values and fixings.
+
+    ``integer`` arrays take integer values; a binary array is an integer one with bounds in [0, 1].
+    """
 
     def __init__(self, model: Model, name: str, shape: tuple[int, ...], start: int,
-                 lb: ArrayLike, ub: ArrayLike, init: ArrayLike | None):
+                 lb: ArrayLike, ub: ArrayLike, init: ArrayLike | None, integer: bool = False):
         super().__init__(np.arange(start, start + int(np.prod(shape, dtype=np.int64))).reshape(shape), model)
         self.name = name
         self.start = start
+        self.integer = integer
         self.lb = np.array(np.broadcast_to(np.asarray(lb, dtype=float), shape))
         self.ub = np.array(np.broadcast_to(np.asarray(ub, dtype=float), shape))
         if np.isnan(self.lb).any() or np.isnan(self.ub).any():
@@ -64,7 +71,19 @@ class VarArray(VarRef):
         self.fixed |= where
 
     def __repr__(self) -> str:
-        return f"VarArray({self.name!r}, shape={self.shape})"
+        kind = ", integer" if self.integer else ""
+        return f"VarArray({self.name!r}, shape={self.shape}{kind})"
+
+
+@dataclass(frozen=True)
+class SuffixDeclaration:
+    """Values of suffix ``name`` on items ``start .. start + values.size - 1`` of ``target``
+    (``var``, ``con`` or ``obj``), flat in model order; an integer dtype makes an integer suffix."""
+
+    name: str
+    target: str
+    start: int
+    values: np.ndarray
 
 
 class Model:
@@ -75,15 +94,23 @@ class Model:
         self.variables: dict[str, VarArray] = {}
         self.constraints: dict[str, Family] = {}
         self.objectives: list[Objective] = []
+        self.suffixes: list[SuffixDeclaration] = []
         self.n_vars = 0
         self.n_cons = 0
 
     def var(self, name: str, shape: int | tuple[int, ...] = (), lb: ArrayLike = -np.inf,
-            ub: ArrayLike = np.inf, init: ArrayLike | None = None) -> VarArray:
-        """Declare an array of variables; ``shape`` () gives a scalar variable."""
+            ub: ArrayLike = np.inf, init: ArrayLike | None = None, integer: bool = False,
+            binary: bool = False) -> VarArray:
+        """Declare an array of variables; ``shape`` () gives a scalar variable.
+
+        ``integer=True`` makes them integer; ``binary=True`` integer with bounds 0 and 1 (``lb``/``ub``
+        may tighten them further).
+        """
         _check_name("variable", name, self.variables)
         shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(int(s) for s in shape)
-        array = VarArray(self, name, shape, self.n_vars, lb, ub, init)
+        if binary:
+            lb, ub = np.maximum(lb, 0.0), np.minimum(ub, 1.0)
+        array = VarArray(self, name, shape, self.n_vars, lb, ub, init, integer or binary)
         self.variables[name] = array
         self.n_vars += array.size
         return array
@@ -134,6 +161,49 @@ class Model:
         objective = Objective(name, sense, flatten(body, (), self, f"objective {name}"))
         self.objectives.append(objective)
         return objective
+
+    def suffix(self, name: str, target: VarArray | Family | str | Objective, values: ArrayLike) -> SuffixDeclaration:
+        """Send suffix ``name`` to the solver on ``target``: a variable array, a constraint family
+        (or its name) or an objective. ``values`` are shaped like the target (or broadcast to it);
+        integer values make an integer suffix, real values a real one. Zero means "no value"."""
+        if not isinstance(name, str) or not _SUFFIX_NAME.match(name):
+            raise ModelError(f"suffix name {name!r} is not allowed: use ASCII letters, digits and '_'")
+        kind, start, shape = self._suffix_target(name, target)
+        values = np.asarray(values)
+        if values.dtype == bool:
+            values = values.astype(np.int64)
+        if not (np.issubdtype(values.dtype, np.integer) or np.issubdtype(values.dtype, np.floating)):
+            raise ModelError(f"suffix {name}: values must be integers or reals, got dtype {values.dtype}")
+        try:
+            values = np.array(np.broadcast_to(values, shape)).reshape(-1)
+        except ValueError:
+            raise ModelError(f"suffix {name}: values of shape {values.shape} do not fit the target's shape {shape}") from None
+        if np.issubdtype(values.dtype, np.integer) and values.size and (values.min() < INT32.min or values.max() > INT32.max):
+            raise ModelError(f"suffix {name}: integer values must fit in 32 bits")
+        if not np.isfinite(values.astype(float)).all():
+            raise ModelError(f"suffix {name}: values must be finite")
+        declaration = SuffixDeclaration(name, kind, start, values)
+        self.suffixes.append(declaration)
+        return declaration
+
+    def _suffix_target(self, name: str, target: Any) -> tuple[str, int, tuple[int, ...]]:
+        """``(kind, first item, shape)`` of a suffix target declared in this model."""
+        if isinstance(target, str):
+            if target not in self.constraints:
+                raise ModelError(f"suffix {name}: no constraint family named {target!r}")
+            target = self.constraints[target]
+        if isinstance(target, VarArray) and self.variables.get(target.name) is target:
+            return "var", target.start, target.shape
+        if isinstance(target, Family) and self.constraints.get(target.name) is target:
+            return "con", target.start, target.shape
+        if isinstance(target, Objective) and any(o is target for o in self.objectives):
+            return "obj", next(i for i, o in enumerate(self.objectives) if o is target), ()
+        raise ModelError(f"suffix {name}: the target must be a variable array, constraint family or objective of this model")
+
+    def flat_integer(self) -> np.ndarray:
+        """True for every integer (or binary) variable, in model order."""
+        arrays = list(self.variables.values())
+        return np.repeat(np.array([v.integer for v in arrays], dtype=bool), [v.size for v in arrays])
 
     def flat_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Lower bounds, upper bounds and initial values of all variables in model order."""

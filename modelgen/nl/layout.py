@@ -1,8 +1,10 @@
 """Where every variable and constraint goes in an .nl file, and the header counts that follow.
 
-The ordering rules are the ones AMPL solvers rely on (Gay, *Writing .nl Files*): variables
-nonlinear in both constraints and objectives first, then nonlinear in constraints only, then in
-objectives only, then linear ones; nonlinear constraints before linear ones. Everything here is
+The ordering rules are the ones AMPL solvers rely on (Gay, *Writing .nl Files*; *Hooking Your
+Solver to AMPL*, Tables 3 and 4): variables nonlinear in both constraints and objectives first,
+then nonlinear in constraints only, then in objectives only, each group with its integer variables
+last; then the linear ones: continuous, binary, other integer. Nonlinear constraints come before
+linear ones. Everything here is
 computed with whole-array numpy operations over all instances of all families.
 """
 from __future__ import annotations
@@ -38,6 +40,11 @@ class Layout:
     nlvc: int
     nlvo: int
     nlvb: int
+    nbv: int  # linear binary
+    niv: int  # linear other integer
+    nlvbi: int  # integer, nonlinear in both
+    nlvci: int  # integer, nonlinear in constraints only
+    nlvoi: int  # integer, nonlinear in objectives only
     jacobian: Entries
     gradients: Entries
     con_lo: np.ndarray  # nl order
@@ -127,7 +134,13 @@ def layout(model: Model) -> Layout:
     in_cons = _mark([f.body for f in families], n)
     in_objs = _mark([o.body for o in model.objectives], n)
     both = in_cons & in_objs
-    groups = [both, in_cons & ~in_objs, in_objs & ~in_cons, ~(in_cons | in_objs)]
+    lb, ub, init = model.flat_bounds()
+    integer = model.flat_integer()
+    binary = integer & (lb >= 0) & (ub <= 1)
+    nonlinear = [both, in_cons & ~in_objs, in_objs & ~in_cons]
+    linear = ~(in_cons | in_objs)
+    groups = [g & part for g in nonlinear for part in (~integer, integer)] + [linear & ~integer, linear & binary,
+                                                                           linear & integer & ~binary]
     var_perm = np.concatenate([np.flatnonzero(g) for g in groups]).astype(np.int64)
     var_rank = np.empty(n, dtype=np.int64)
     var_rank[var_perm] = np.arange(n)
@@ -138,7 +151,6 @@ def layout(model: Model) -> Layout:
         row += f.size
     con_perm = (np.concatenate([np.arange(f.start, f.start + f.size) for f in ordered]).astype(np.int64)
                 if ordered else np.zeros(0, np.int64))
-    lb, ub, init = model.flat_bounds()
     nlvb = int(both.sum())
     nlvc = int(in_cons.sum())
     obj_only = int((in_objs & ~in_cons).sum())
@@ -152,6 +164,11 @@ def layout(model: Model) -> Layout:
         nlvc=nlvc,
         nlvo=nlvc + obj_only if obj_only else nlvb,
         nlvb=nlvb,
+        nbv=int((linear & binary).sum()),
+        niv=int((linear & integer & ~binary).sum()),
+        nlvbi=int((nonlinear[0] & integer).sum()),
+        nlvci=int((nonlinear[1] & integer).sum()),
+        nlvoi=int((nonlinear[2] & integer).sum()),
         jacobian=_entries([f.body for f in ordered], var_rank),
         gradients=_entries([o.body for o in model.objectives], var_rank),
         con_lo=np.concatenate([f.lo for f in ordered]) if ordered else np.zeros(0),

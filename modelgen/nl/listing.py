@@ -108,8 +108,9 @@ def listing(problem: NLProblem, limit: int | None = None) -> str:
         {"name": names[dv.index], "text": _with_linear(expression_text(dv.expr, names), dict(dv.linear), names)}
         for dv in problem.defined[: limit if limit is not None else None]
     ]
+    kinds = np.where(problem.var_binary, "binary", np.where(problem.var_integer, "integer", ""))
     bounds = [
-        {"name": names[j], "text": _bounds_text(problem.var_lb[j], problem.var_ub[j], names[j])}
+        {"name": names[j], "text": _bounds_text(problem.var_lb[j], problem.var_ub[j], names[j]), "kind": kinds[j]}
         for j in take(problem.n_vars)
     ]
     initial = [{"name": names[j], "value": _number(problem.x0[j])} for j in np.flatnonzero(problem.x0_given)[: limit]]
@@ -118,5 +119,19 @@ def listing(problem: NLProblem, limit: int | None = None) -> str:
         name=problem.problem_name, header=h, names_found=found, objectives=objectives,
         constraints=constraints, defined=defined, bounds=bounds, initial=initial, limit=limit,
         n_defined=len(problem.defined), segments=problem.segment_counts,
-        n_nonlinear_objs=h["nlo"], suffixes=sorted(problem.suffixes),
+        n_nonlinear_objs=h["nlo"], suffixes=_suffixes(problem, names, con_names, obj_names, limit),
+        n_integer=int(problem.var_integer.sum()), n_binary=int(problem.var_binary.sum()),
     )
+
+
+def _suffixes(problem: NLProblem, names: list[str], con_names: list[str], obj_names: list[str],
+              limit: int | None) -> list[dict[str, object]]:
+    """Each suffix with its target, kind and ``item = value`` entries (at most ``limit``)."""
+    labels = {"var": names, "con": con_names, "obj": obj_names, "problem": ["problem"]}
+    shown = slice(None, limit)
+    out = []
+    for (target, name), suffix in sorted(problem.suffixes.items()):
+        out.append({"name": name, "target": target, "kind": "real" if suffix.real else "integer",
+                    "count": len(suffix.index),
+                    "entries": [f"{labels[target][i]} = {_number(v)}" for i, v in zip(suffix.index[shown], suffix.values[shown])]})
+    return out

@@ -2,7 +2,9 @@
 
 Expressions are kept as prefix trees of tuples: ``("n", value)``, ``("v", index)`` and
 ``("o", code, (args...))``, where indices ``>= n_vars`` name defined variables (``V`` segments).
-Every error names the file, the line (text) or byte offset (binary) and the problem.
+Every error names the file, the line (text) or byte offset (binary) and the problem. Header
+counts are checked against what the body can hold before anything is allocated, so a corrupt
+header fails at once instead of exhausting memory.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from typing import Any, Union
 import numpy as np
 
 from ..errors import NLFormatError
+from ..sol import SUFFIX_TARGETS, Suffix
 from .opcodes import BY_CODE, describe
 
 Node = tuple
@@ -28,6 +31,11 @@ HEADER_FIELDS = (
     ("maxrownamelen", "maxcolnamelen"),
     ("comb", "comc", "como", "comc1", "como1"),
 )
+# The fewest body bytes one counted item takes in either format: a variable's bound code, a
+# constraint's C segment and bound, an objective's O segment, a V segment, a "j coef" entry.
+MINIMUM_BYTES = (("n_vars", "variables", 1), ("n_cons", "constraints", 6), ("n_objs", "objectives", 6),
+                 ("n_defined", "defined variables", 6), ("nzc", "Jacobian nonzeros", 3),
+                 ("nzo", "gradient nonzeros", 3))
 
 
 @dataclass
@@ -58,12 +66,13 @@ class NLProblem:
     duals0: dict[int, float]
     var_lb: np.ndarray
     var_ub: np.ndarray
+    var_integer: np.ndarray  # bool, .nl order, from header line 7 and the ordering rules
     con_lb: np.ndarray
     con_ub: np.ndarray
     jacobian: list[dict[int, float]]
     gradients: list[dict[int, float]]
     column_counts: np.ndarray | None
-    suffixes: dict[str, dict[str, Any]] = field(default_factory=dict)
+    suffixes: dict[tuple[str, str], Suffix] = field(default_factory=dict)  # (target, name)
     logical: list[Node] = field(default_factory=list)
     segment_counts: dict[str, int] = field(default_factory=dict)
 
@@ -78,6 +87,15 @@ class NLProblem:
     @property
     def n_objs(self) -> int:
         return self.header["n_objs"]
+
+    @property
+    def var_binary(self) -> np.ndarray:
+        """Integer variables whose bounds lie within [0, 1]."""
+        return self.var_integer & (self.var_lb >= 0) & (self.var_ub <= 1)
+
+    def suffix(self, name: str, target: str = "var") -> Suffix | None:
+        """The suffix ``name`` on ``target`` (``var``, ``con``, ``obj``, ``problem``), or None."""
+        return self.suffixes.get((target, name))
 
 
 class _Text:
@@ -122,9 +140,12 @@ class _Text:
 
     def number(self, word: str) -> float:
         try:
-            return float(word)
+            value = float(word)
         except ValueError:
             raise self.at(-1, f"expected a number, found {word!r}") from None
+        if value != value:
+            raise self.at(-1, "NaN is not allowed in an .nl file")
+        return value
 
     def expression(self, n_refs: int) -> Node:
         def token() -> tuple[str, str]:
@@ -143,7 +164,7 @@ class _Text:
             words = self.line()
             if len(words) < 2:
                 raise self.at(-1, f"{what}: expected 'index value', found {' '.join(words)!r}")
-            out.append((self.ints(words, 1, what)[0], value(words[1]) if value is int else self.number(words[1])))
+            out.append((self.ints(words, 1, what)[0], self.ints(words[1:], 1, what)[0] if value is int else self.number(words[1])))
         return out
 
     def bound(self, what: str) -> tuple[int, list[float]]:
@@ -255,6 +276,8 @@ def _parse_prefix(token, fail, number, n_refs: int, counts=None) -> Node:
             continue
         if kind == "n":
             node: Node = ("n", float(number(value)) if isinstance(value, str) else float(value))
+            if node[1] != node[1]:
+                raise fail("NaN constant in an expression")
         elif kind == "v":
             node = ("v", _integer(value, fail, "variable"))
             if not 0 <= node[1] < n_refs:
@@ -317,9 +340,52 @@ def _parse_header(path: Path, lines: list[str]) -> tuple[bool, list[int], dict[s
             raise NLFormatError(str(path), f"line {number}", f"expected at least {minimum} values, found {len(values)}")
         header.update({k: v for k, v in zip(names, values)})
         header.update({k: 0 for k in names[len(values):]})
-    if min(header["n_vars"], header["n_cons"], header["n_objs"]) < 0:
-        raise NLFormatError(str(path), "line 2", "negative counts")
+    negative = [k for k, v in header.items() if v < 0 and k != "nlvb"]  # AMPL before 1993 wrote nlvb = -1
+    if negative:
+        where = next(number for number, names in enumerate(HEADER_FIELDS, start=2) if negative[0] in names)
+        raise NLFormatError(str(path), f"line {where}", f"negative counts ({', '.join(negative)})")
+    header["n_defined"] = sum(header[k] for k in HEADER_FIELDS[-1])
     return first[0] == "b", options, header, name
+
+
+def _check_header(path: Path, header: dict[str, int], body: int) -> None:
+    """Counts the body cannot hold, or that contradict each other, are a corrupt header."""
+    def fail(line: int, problem: str) -> NLFormatError:
+        return NLFormatError(str(path), f"line {line}", f"header: {problem}")
+    for key, what, size in MINIMUM_BYTES:
+        if header[key] * size > body:
+            raise fail(2 if key in ("n_vars", "n_cons", "n_objs") else 10 if key == "n_defined" else 8,
+                       f"{header[key]} {what}, more than the {body}-byte body can hold")
+    need = sum(header[key] * size for key, _, size in MINIMUM_BYTES)
+    if need > body:
+        raise fail(2, f"the counts need at least {need} body bytes, the body has {body}")
+    h = header
+    if h["n_ranges"] + h["n_eqns"] > h["n_cons"]:
+        raise fail(2, f"{h['n_ranges']} ranges and {h['n_eqns']} equalities in {h['n_cons']} constraints")
+    if h["nlc"] > h["n_cons"] or h["nlo"] > h["n_objs"]:
+        raise fail(3, "more nonlinear constraints or objectives than constraints or objectives")
+    nonlinear = max(h["nlvc"], h["nlvo"])
+    if nonlinear > h["n_vars"] or h["nlvb"] > min(h["nlvc"], h["nlvo"]):
+        raise fail(5, f"nonlinear variables {h['nlvc']} {h['nlvo']} {h['nlvb']} do not fit {h['n_vars']} variables")
+    if (h["nlvbi"] > max(h["nlvb"], 0) or h["nlvci"] > h["nlvc"] - max(h["nlvb"], 0)
+            or h["nlvoi"] > max(h["nlvo"] - h["nlvc"], 0)
+            or h["nbv"] + h["niv"] + h["nwv"] > h["n_vars"] - nonlinear):
+        raise fail(7, "the discrete variables do not fit their groups of variables")
+    if h["nfunc"]:
+        raise fail(6, "imported functions are not supported")
+    if h["n_cc"] or h["n_nlcc"]:
+        raise fail(3, "complementarity constraints are not supported")
+
+
+def _integer_columns(header: dict[str, int]) -> np.ndarray:
+    """Which .nl columns are integer: the last ``nlvbi``, ``nlvci``, ``nlvoi`` of the nonlinear groups
+    (both, constraints only, objectives only) and the last ``nbv + niv`` columns."""
+    h = header
+    both, cons, objs = max(h["nlvb"], 0), h["nlvc"], max(h["nlvo"], h["nlvc"])
+    integer = np.zeros(h["n_vars"], dtype=bool)
+    for end, count in ((both, h["nlvbi"]), (cons, h["nlvci"]), (objs, h["nlvoi"]), (h["n_vars"], h["nbv"] + h["niv"])):
+        integer[end - count:end] = True
+    return integer
 
 
 def read_nl(path: str | Path) -> NLProblem:
@@ -333,6 +399,7 @@ def read_nl(path: str | Path) -> NLProblem:
         raise NLFormatError(str(path), "open", e.strerror or str(e)) from None
     head, start = _split_header(path, data)
     binary, options, header, name = _parse_header(path, head)
+    _check_header(path, header, len(data) - start)
     if binary:
         if header["arith"] not in (0, 1):
             raise NLFormatError(str(path), "line 6", f"binary arithmetic kind {header['arith']} (not little-endian IEEE) is not supported")
@@ -353,10 +420,10 @@ def _parse_body(path, binary, options, header, name, cur) -> NLProblem:
     duals0: dict[int, float] = {}
     var_lb, var_ub = np.full(n, -np.inf), np.full(n, np.inf)
     con_lb, con_ub = np.full(m, -np.inf), np.full(m, np.inf)
-    jac: list[dict[int, float]] = [dict() for _ in range(m)]
-    grad: list[dict[int, float]] = [dict() for _ in range(no)]
+    jac: dict[int, dict[int, float]] = {}  # rows with J entries; lists are built once the body checks out
+    grad: dict[int, dict[int, float]] = {}
     kcounts = None
-    suffixes: dict[str, dict[str, Any]] = {}
+    suffixes: dict[tuple[str, str], Suffix] = {}
     logical: list[Node] = []
     seen: dict[str, int] = {}
 
@@ -368,6 +435,8 @@ def _parse_body(path, binary, options, header, name, cur) -> NLProblem:
     while not cur.at_end():
         key, args = cur.key()
         seen[key] = seen.get(key, 0) + 1
+        if key in ("r", "b", "k") and seen[key] > 1:
+            raise cur.fail_prev(f"a second {key} segment")
         if binary:
             ints = {"C": 1, "L": 1, "O": 2, "V": 3, "d": 1, "x": 1, "k": 1, "J": 2, "G": 2, "S": 2, "F": 3, "r": 0, "b": 0}
             if key not in ints:
@@ -377,11 +446,18 @@ def _parse_body(path, binary, options, header, name, cur) -> NLProblem:
             need = {"C": 1, "L": 1, "O": 2, "J": 2, "G": 2, "d": 1, "x": 1, "k": 1, "V": 3, "S": 2, "F": 3}[key]
             values = cur.ints(args, need, f"segment {key}") if not binary else [int(a) for a in args[:need]]
         if key == "C":
-            con_exprs[index(values[0], m, "constraint")] = cur.expression(n + len(defined))
+            i = index(values[0], m, "constraint")
+            if con_exprs[i] is not None:
+                raise cur.fail_prev(f"a second C segment for constraint {i}")
+            con_exprs[i] = cur.expression(n + len(defined))
         elif key == "L":
             logical.append(cur.expression(n + len(defined)))
         elif key == "O":
             i = index(values[0], no, "objective")
+            if obj_exprs[i] is not None:
+                raise cur.fail_prev(f"a second O segment for objective {i}")
+            if values[1] not in (0, 1):
+                raise cur.fail_prev(f"objective sense {values[1]} (must be 0 minimise or 1 maximise)")
             sense[i] = values[1]
             obj_exprs[i] = cur.expression(n + len(defined))
         elif key == "V":
@@ -417,24 +493,64 @@ def _parse_body(path, binary, options, header, name, cur) -> NLProblem:
             kcounts = np.array([(cur.take("<i") if binary else cur.ints(cur.line(), 1, "column count")[0]) for _ in range(values[0])], dtype=np.int64)
         elif key in ("J", "G"):
             rows, limit = (jac, m) if key == "J" else (grad, no)
-            target = rows[index(values[0], limit, "constraint" if key == "J" else "objective")]
+            row = index(values[0], limit, "constraint" if key == "J" else "objective")
+            if row in rows:
+                raise cur.fail_prev(f"a second {key} segment for row {row}")
+            target = rows[row] = {}
             for j, v in cur.pairs(values[1], f"segment {key}"):
                 target[index(j, n, "variable")] = v
         elif key == "S":
-            kind, count = values
-            label = cur.take(f"<{cur.take('<i')}s").decode() if binary else (args[2] if len(args) > 2 else "")
-            items = cur.pairs(count, "suffix", float if kind & 4 else int)
-            suffixes[label] = {"kind": kind, "values": dict(items)}
+            suffix = _suffix(cur, binary, values, args, {"var": n, "con": m, "obj": no, "problem": 1})
+            suffixes[suffix.target, suffix.name] = suffix
         elif key == "F":
             raise cur.fail_prev("imported functions are not supported")
         else:
             raise cur.fail_prev(f"unknown segment key {key!r}")
     _check_counts(cur, header, con_exprs, obj_exprs, jac, grad, seen)
+    if len(defined) != header["n_defined"] or len(logical) != header["n_lcons"]:
+        raise cur.fail(f"the header announces {header['n_defined']} defined variables and {header['n_lcons']} logical "
+                       f"constraints, the body holds {len(defined)} and {len(logical)}")
+    _check_column_counts(cur, kcounts, jac, n)
     return NLProblem(
         path, binary, options, header, name,
         [e for e in con_exprs], [e for e in obj_exprs], sense, defined, x0, given, duals0,
-        var_lb, var_ub, con_lb, con_ub, jac, grad, kcounts, suffixes, logical, seen,
+        var_lb, var_ub, _integer_columns(header), con_lb, con_ub,
+        [jac.get(i, {}) for i in range(m)], [grad.get(i, {}) for i in range(no)], kcounts, suffixes, logical, seen,
     )
+
+
+def _suffix(cur, binary: bool, values: list[int], args: list[str], sizes: dict[str, int]) -> Suffix:
+    """One ``S`` segment: ``S kind count name`` and ``count`` lines ``index value``."""
+    kind, count = values
+    if not 0 <= kind <= 7:
+        raise cur.fail_prev(f"suffix kind {kind} (must be 0..7)")
+    if binary:
+        length = cur.take("<i")
+        if not 0 < length <= 1000:
+            raise cur.fail(f"suffix name length {length}")
+        label = cur.take(f"<{length}s").decode("ascii", errors="replace")
+    elif len(args) > 2:
+        label = args[2]
+    else:
+        raise cur.fail_prev("suffix without a name")
+    target = SUFFIX_TARGETS[kind & 3]
+    items = cur.pairs(count, f"suffix {label}", float if kind & 4 else int)
+    index = np.array([i for i, _ in items], dtype=np.int64)
+    bad = index[(index < 0) | (index >= sizes[target])]
+    if bad.size:
+        raise cur.fail_prev(f"suffix {label}: {target} index {bad[0]} out of range 0..{sizes[target] - 1}")
+    return Suffix(label, kind, index, np.array([v for _, v in items], dtype=np.float64 if kind & 4 else np.int64))
+
+
+def _check_column_counts(cur, kcounts: np.ndarray | None, jac: dict[int, dict[int, float]], n: int) -> None:
+    """The ``k`` segment must hold the cumulative Jacobian column counts of the first ``n - 1`` columns."""
+    if kcounts is None or not n:
+        return
+    columns = np.fromiter((j for row in jac.values() for j in row), dtype=np.int64)
+    expected = np.cumsum(np.bincount(columns, minlength=n))[:-1]
+    wrong = np.flatnonzero(kcounts != expected)
+    if wrong.size:
+        raise cur.fail(f"k segment entry {wrong[0]} is {kcounts[wrong[0]]}, the J segments give {expected[wrong[0]]}")
 
 
 def _check_counts(cur, header, con_exprs, obj_exprs, jac, grad, seen) -> None:
@@ -448,9 +564,9 @@ def _check_counts(cur, header, con_exprs, obj_exprs, jac, grad, seen) -> None:
         raise cur.fail("no b (variable bounds) segment")
     if header["n_cons"] and "r" not in seen:
         raise cur.fail("no r (constraint bounds) segment")
-    nzc = sum(len(r) for r in jac)
+    nzc = sum(len(r) for r in jac.values())
     if nzc != header["nzc"]:
         raise cur.fail(f"the header announces {header['nzc']} Jacobian nonzeros, the J segments hold {nzc}")
-    nzo = sum(len(r) for r in grad)
+    nzo = sum(len(r) for r in grad.values())
     if nzo != header["nzo"]:
         raise cur.fail(f"the header announces {header['nzo']} gradient nonzeros, the G segments hold {nzo}")

@@ -78,6 +78,11 @@ def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | No
         "nlvc": lay.nlvc,
         "nlvo": lay.nlvo,
         "nlvb": lay.nlvb,
+        "nbv": lay.nbv,
+        "niv": lay.niv,
+        "nlvbi": lay.nlvbi,
+        "nlvci": lay.nlvci,
+        "nlvoi": lay.nlvoi,
         "arith": 1 if binary else 0,
         "nnz_jac": int(len(lay.jacobian.cols)),
         "nnz_grad": int(len(lay.gradients.cols)),
@@ -350,24 +355,50 @@ def _write_suffix(back: _Text | _Binary, suffix: NLSuffix, lay: Layout) -> None:
     back.suffix(kind, suffix.name, index, ordered[index])
 
 
-def _check_suffix(suffix: NLSuffix, model: Model) -> None:
-    """A suffix must name a known target, carry one finite value per item, and have a name the format can hold."""
+def model_suffixes(model: Model) -> list[NLSuffix]:
+    """The model's suffix declarations, one :class:`NLSuffix` per name and target kind: values over all
+    the kind's items (zero where none was declared), real when any declaration is real."""
+    sizes = {"var": model.n_vars, "con": model.n_cons, "obj": len(model.objectives)}
+    grouped: dict[tuple[str, str], list] = {}
+    for declaration in model.suffixes:
+        grouped.setdefault((declaration.name, declaration.target), []).append(declaration)
+    out = []
+    for (name, target), declarations in grouped.items():
+        real = any(not np.issubdtype(d.values.dtype, np.integer) for d in declarations)
+        values = np.zeros(sizes[target], dtype=np.float64 if real else np.int64)
+        for d in declarations:
+            values[d.start:d.start + d.values.size] = d.values
+        out.append(NLSuffix(name, target, values))
+    return out
+
+
+def _check_suffixes(suffixes: Sequence[NLSuffix], model: Model) -> None:
+    """Each suffix must name a known target, carry one finite value per item (integers within 32 bits),
+    have a name the format can hold, and appear once per target."""
     sizes = {"var": model.n_vars, "con": model.n_cons, "obj": len(model.objectives), "problem": 1}
-    if suffix.target not in sizes:
-        raise ValueError(f"suffix {suffix.name!r}: target must be one of {', '.join(sizes)}, got {suffix.target!r}")
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", suffix.name):
-        raise ValueError(f"suffix name must be letters, digits and '_', got {suffix.name!r}")
-    values = np.asarray(suffix.values)
-    if values.size != sizes[suffix.target] or not np.isfinite(values.astype(float)).all():
-        raise ValueError(f"suffix {suffix.name!r} needs {sizes[suffix.target]} finite values for its "
-                         f"{suffix.target} target, got {values.size}")
+    seen = set()
+    for suffix in suffixes:
+        if suffix.target not in sizes:
+            raise ValueError(f"suffix {suffix.name!r}: target must be one of {', '.join(sizes)}, got {suffix.target!r}")
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", suffix.name):
+            raise ValueError(f"suffix name must be letters, digits and '_', got {suffix.name!r}")
+        values = np.asarray(suffix.values)
+        if values.size != sizes[suffix.target] or not np.isfinite(values.astype(float)).all():
+            raise ValueError(f"suffix {suffix.name!r} needs {sizes[suffix.target]} finite values for its "
+                             f"{suffix.target} target, got {values.size}")
+        if not suffix.real and values.size and np.abs(values).max() > np.iinfo(np.int32).max:
+            raise ValueError(f"suffix {suffix.name!r}: integer values must fit in 32 bits")
+        if (suffix.name, suffix.target) in seen:
+            raise ValueError(f"suffix {suffix.name!r} on {suffix.target} is given twice")
+        seen.add((suffix.name, suffix.target))
 
 
 def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, comments: bool = False,
              names: bool = True, dual_init: np.ndarray | None = None, suffixes: Sequence[NLSuffix] = ()) -> NLMap:
     """Write ``stub.nl`` (and ``stub.row``/``stub.col`` when ``names``) and return the position map.
 
-    ``dual_init`` (model order) becomes the ``d`` segment; ``suffixes`` become ``S`` segments.
+    ``dual_init`` (model order) becomes the ``d`` segment; the model's suffixes (``Model.suffix``)
+    and ``suffixes`` become ``S`` segments.
     """
     stub_path = Path(stub)
     if stub_path.suffix == ".nl":
@@ -375,8 +406,8 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     lay = layout(model)
     if dual_init is not None and np.shape(dual_init) != (model.n_cons,):
         raise ValueError(f"dual_init must have one value per constraint ({model.n_cons}), got shape {np.shape(dual_init)}")
-    for suffix in suffixes:
-        _check_suffix(suffix, model)
+    suffixes = model_suffixes(model) + list(suffixes)
+    _check_suffixes(suffixes, model)
     labelled = names or (comments and not binary)
     rows = row_names(model, lay) if labelled else None
     cols = column_names(model)[lay.var_perm] if labelled else None

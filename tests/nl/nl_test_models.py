@@ -76,3 +76,23 @@ def every_function():
 
 
 KNOWN_OPTIMA = {f.__name__: f for f in (hs071, hs035, hs006, hs010, hs076, maximize_concave)}
+
+
+# Two discrete models whose headers AMPL wrote (see test_nl_integer.AMPL_HEADERS).
+def ex1222() -> mg.Model:
+    m = mg.Model("ex1222")
+    x0 = m.var("x0", lb=0.2, ub=1, init=0.2)
+    x1 = m.var("x1", lb=-2.22554, ub=-1, init=-1)
+    b = m.var("b", binary=True)
+    m.minimize(5 * (x0 - 0.5) ** 2 + 0.8 - 0.7 * b)
+    m.subject_to("e1", -mg.exp(x0 - 0.2) - x1 <= 0)
+    m.subject_to("e2", x1 + 1.1 * b <= -1)
+    m.subject_to("e3", x0 - 1.2 * b <= 0)
+    return m
+
+
+def geartrain() -> mg.Model:
+    m = mg.Model("geartrain")
+    x = m.var("x", 4, lb=12, ub=60, integer=True, init=24)
+    m.minimize((1 / 6.931 - x[0] * x[1] / (x[2] * x[3])) ** 2)
+    return m
