@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One-time (idempotent) set-up from a fresh clone: the Python environment in .venv with modelgen and
-# its test, plot and benchmark extras, and the AMPL-interfaced Ipopt driver in solver_bin/bin/ipopt.
+# its test, plot and benchmark extras, Debian's chromium and chromium-driver (the browser tests of the
+# reports), and the AMPL-interfaced Ipopt driver in solver_bin/bin/ipopt.
 set -euo pipefail
 cd "$(dirname "$0")"
 python3 -m venv --help >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq python3-venv; }
@@ -11,5 +12,16 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
   .venv/bin/python -m pip install -q -e ".[test,plots,bench]"
   touch "$stamp"
+fi
+missing=()
+for p in chromium chromium-driver; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  echo "setup: installing ${missing[*]}"
+  $sudo apt-get update -qq
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 bash solver_bin/setup.sh

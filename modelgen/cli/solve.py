@@ -50,7 +50,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--stop-grace", type=float, default=STOP_GRACE_S,
                    help=f"seconds a stopped solver gets to write its .sol (default {STOP_GRACE_S:g})")
     p.add_argument("--binary", action="store_true", help="write a binary .nl (no comments then)")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures and animation.html")
+    p.add_argument("--gif", action="store_true", help="also write the animation as animation.gif")
     p.add_argument("--log", action="store_true", help="stream the solver's log")
     p.add_argument("--json", action="store_true", help="print results.json to stdout at the end")
     p.set_defaults(func=run_command)
@@ -81,7 +82,8 @@ def options_from(args: argparse.Namespace, out: Path) -> SolveOptions:
     """The SolveOptions that the command line asks for."""
     return SolveOptions(solver=args.solver, solver_options=solvers.parse_options(args.option),
                         time_limit=args.timeout, stop_grace=args.stop_grace, out_dir=out, plots=not args.no_plots,
-                        binary=args.binary, comments=not args.binary, log=sys.stdout if args.log else None,
+                        gif=args.gif, binary=args.binary, comments=not args.binary,
+                        log=sys.stdout if args.log else None,
                         avoidance=args.avoidance, refine=args.refine, paper=args.paper)
 
 

@@ -3,8 +3,8 @@
 - ``trajectories.png``: X–Y paths with evaluation points, obstacles (a moving one at t = 0 with an
   arrow along its centre's track), and the separation zones at each pair's closest approach
   (Fig. 3a, 4a/c/e);
-- ``relative_motion.png``: ``r(b) − r(a)`` of every pair on a fine common time grid with the
-  exclusion region, which must not be entered (Fig. 4b/d/f);
+- ``relative_motion.png``: ``r(b) − r(a)`` of every pair (the 12 closest when there are more) on a
+  fine common time grid with the exclusion region, which must not be entered (Fig. 4b/d/f);
 - ``x_time.png``: x against time with each timed obstacle's space–time region (Fig. 3b).
 """
 from __future__ import annotations
@@ -20,6 +20,7 @@ from modelgen.trajectory.polar import Ball
 from modelgen.trajectory.scenario import ObstacleSpec, Scenario
 from modelgen.trajectory.solution import Trajectory
 
+RELATIVE_MOTION_PAIRS = 12  # most panels of the relative-motion figure (the closest pairs when there are more)
 INSTALL_HINT = "matplotlib is needed for the figures: pip install 'modelgen[plots]' (bash setup.sh installs it)"
 
 
@@ -112,11 +113,26 @@ def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
     return _save(plt, fig, path)
 
 
-def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
-    """``r(b) − r(a)`` for every pair while both exist, with the exclusion region of the zone."""
+def closest_pairs(trajs: list[Trajectory], closest: dict[str, dict[str, float]] | None,
+                  limit: int = RELATIVE_MOTION_PAIRS) -> list[tuple[int, int]]:
+    """Every pair when there are at most ``limit``, else the ``limit`` pairs whose polynomials come
+    closest (by the checks' ``closest`` entries; the first pairs when there are none)."""
+    pairs = [(a, b) for a in range(len(trajs)) for b in range(a + 1, len(trajs))]
+    if len(pairs) <= limit or not closest:
+        return pairs[:limit]
+    ratio = {pair: closest.get(f"{trajs[pair[0]].name}-{trajs[pair[1]].name}", {}).get("poly", np.inf)
+             for pair in pairs}
+    return sorted(sorted(pairs, key=ratio.get)[:limit])
+
+
+def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path,
+                         closest: dict[str, dict[str, float]] | None = None) -> Path:
+    """``r(b) − r(a)`` for each pair while both exist (the closest ones when there are many), with the
+    exclusion region of the zone, in a grid of at most three panels a row."""
     plt = _pyplot()
     sep = scenario.separation
-    pairs = [(a, b) for a in range(len(trajs)) for b in range(a + 1, len(trajs))]
+    pairs = closest_pairs(trajs, closest)
+    total = len(trajs) * (len(trajs) - 1) // 2
     cols = min(3, len(pairs))
     rows = int(np.ceil(len(pairs) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows), squeeze=False)
@@ -142,7 +158,8 @@ def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path
         ax.legend(fontsize=7)
     for ax in axes.ravel()[len(pairs):]:
         ax.set_visible(False)
-    fig.suptitle(f"{scenario.name}: relative motion on a common time grid", fontsize=10)
+    which = "" if len(pairs) == total else f" ({len(pairs)} closest of {total} pairs)"
+    fig.suptitle(f"{scenario.name}: relative motion on a common time grid{which}", fontsize=10)
     return _save(plt, fig, path)
 
 
@@ -179,7 +196,7 @@ def write_figures(scenario: Scenario, trajs: list[Trajectory], folder: Path,
     folder = Path(folder)
     out = {"trajectories": plot_trajectories(scenario, trajs, folder / "trajectories.png", closest)}
     if scenario.separation and len(trajs) > 1:
-        out["relative_motion"] = plot_relative_motion(scenario, trajs, folder / "relative_motion.png")
+        out["relative_motion"] = plot_relative_motion(scenario, trajs, folder / "relative_motion.png", closest)
     if any(o.time is not None and "x" in o.axes for o in scenario.obstacles):
         out["x_time"] = plot_x_time(scenario, trajs, folder / "x_time.png")
     return {k: str(v) for k, v in out.items()}

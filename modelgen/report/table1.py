@@ -90,6 +90,11 @@ def _times(values: dict[str, float] | None) -> str:
     return ", ".join(f"{k} {v:.1f}" for k, v in values.items())
 
 
+def linear_solver(solver_options: dict[str, Any] | None) -> str:
+    """The linear solver the options in effect name (``linear_solver``), else the solver's own default."""
+    return str((solver_options or {}).get("linear_solver") or "solver's default")
+
+
 def default_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
     """Formatted cells of the default setting's table, one row per case that ran it."""
     rows = []
@@ -104,7 +109,7 @@ def default_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
             "solver": _fmt(d["solver_time_s"]), "pipeline": _fmt(d["pipeline_time_s"]),
             "extra": _fmt(d["extra_time_s"]), "separation": _fmt(d["min_separation_ratio"]),
             "separation_poly": _fmt(d["min_separation_ratio_poly"]), "finishing": _times(d["finishing_times"]),
-            "note": d["refinement_note"] or "",
+            "note": d["refinement_note"] or "", "linear_solver": linear_solver(d["solver_options"]),
         })
     return rows
 
@@ -126,23 +131,35 @@ def table_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
         "separation_poly": _fmt(c["min_separation_ratio_poly"]),
         "incursion": f"{c['max_obstacle_incursion']:.1e}" if c.get("max_obstacle_incursion") is not None else "–",
         "reintegration": f"{c['reintegration_error']:.1e}" if c.get("reintegration_error") is not None else "–",
+        "linear_solver": linear_solver(c.get("solver_options")),
     } for c in cases]
 
 
 def _figures(case: dict[str, Any], out: Path) -> list[dict[str, str]]:
+    """The case's PNG figures, embedded; ``wide`` ones (the relative-motion grid) get the full width."""
     figures = []
     for key, path in case["files"].items():
         if str(path).endswith(".png") and Path(path).exists():
             data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
-            figures.append({"name": key, "path": os.path.relpath(path, out), "data": data})
+            figures.append({"name": key, "path": os.path.relpath(path, out), "data": data,
+                            "wide": key == "relative_motion"})
     return figures
+
+
+def _animations(case: dict[str, Any], out: Path) -> list[dict[str, str]]:
+    """Links to the case's ``animation.html`` pages that exist: the paper setting's in ``<case>/``,
+    the default setting's in ``<case>/default/``."""
+    folder = Path(case["scenario"])
+    candidates = (("paper setting", folder / "animation.html"), ("default setting", folder / "default" / "animation.html"))
+    return [{"setting": setting, "path": path.as_posix()} for setting, path in candidates if (out / path).exists()]
 
 
 def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
     """``report.md``, the self-contained ``report.html`` and ``results.json`` in ``out``."""
     rows = table_rows(summary["cases"])
     context = {"summary": summary, "rows": rows, "defaults": default_rows(summary["cases"]), "paper_machine": PAPER_MACHINE,
-               "figures": {c["scenario"]: _figures(c, out) for c in summary["cases"]}}
+               "figures": {c["scenario"]: _figures(c, out) for c in summary["cases"]},
+               "animations": {c["scenario"]: _animations(c, out) for c in summary["cases"]}}
     paths = {"markdown": out / "report.md", "html": out / "report.html", "results": out / "results.json"}
     paths["markdown"].write_text(render_template("table1_report.md.j2", **context))
     paths["html"].write_text(render_template("table1_report.html.j2", **context))

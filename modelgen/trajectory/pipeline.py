@@ -54,7 +54,8 @@ class SolveOptions:
     :class:`~modelgen.runner.SolverProfile` or its name (None: chosen from the solver file);
     ``time_limit``: wall seconds for the whole case; ``stop_grace``: seconds a stopped solver gets
     to write its ``.sol``; ``out_dir``: where the files go (None: a temporary folder, removed
-    afterwards); ``plots``: the PNG figures; ``binary``: a binary ``.nl``; ``comments``: ``#``
+    afterwards); ``plots``: the PNG figures and the animated view ``animation.html``; ``gif``: the
+    same animation as ``animation.gif`` (with plots); ``binary``: a binary ``.nl``; ``comments``: ``#``
     comments in a text ``.nl``; ``log``: a stream that gets the solver's log live.
     """
 
@@ -65,6 +66,7 @@ class SolveOptions:
     stop_grace: float = STOP_GRACE_S
     out_dir: str | os.PathLike | None = None
     plots: bool = True
+    gif: bool = False
     binary: bool = False
     comments: bool = True
     log: TextIO | None = None
@@ -469,13 +471,19 @@ class _Case:
         if self.options.plots and left is not None and left <= 0:
             self.report("plots", "skipped: the time limit has passed", 0.0)
         elif self.options.plots:
-            from modelgen.report import plots
-
-            sep = self.found["separation"]
-            figures = self.timed("plots", lambda: plots.write_figures(self.sc, self.trajs, self.out,
-                                                                      sep["pairs"] if sep else None),
-                                 lambda f: ", ".join(Path(p).name for p in f.values()))
+            figures = self.timed("plots", self.write_figures, lambda f: ", ".join(Path(p).name for p in f.values()))
             self.files.update(figures)
+
+    def write_figures(self) -> dict[str, str]:
+        """The PNG figures, the animated view ``animation.html`` and, with ``gif``, ``animation.gif``."""
+        from modelgen.report import animation, plots
+
+        sep = self.found["separation"]
+        figures = plots.write_figures(self.sc, self.trajs, self.out, sep["pairs"] if sep else None)
+        figures["animation"] = str(animation.write_animation(self.sc, self.trajs, self.out, sep))
+        if self.options.gif:
+            figures["gif"] = str(animation.write_gif(self.sc, self.trajs, self.out))
+        return figures
 
     def limit_reached(self, message: str) -> None:
         """Record where the limit struck; keep the point the solver returned, and check it if there is time."""

@@ -1,0 +1,210 @@
+"""The table1 report and animation.html in a real browser: Debian's headless Chromium, driven by Selenium.
+
+Each page is loaded from disk at 1280 px and checked for JavaScript errors, horizontal overflow
+and a blank screenshot; the animation's slider must move the vehicles as the trajectories say,
+and 50 vehicles must play with a median frame time under 33 ms.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image, ImageStat
+
+from modelgen.report import animation
+from modelgen.scenarios.generators import build
+from modelgen.trajectory import SolveOptions, solve_scenario
+from modelgen.trajectory.pipeline import initial_guesses
+
+CHROMIUM, CHROMEDRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
+WIDTH = 1280
+FRAME_BUDGET_MS = 33.0
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    """One headless Chromium for the module, with a fresh profile, its window 1280 px wide."""
+    webdriver = pytest.importorskip("selenium.webdriver")
+    if not (CHROMIUM.exists() and CHROMEDRIVER.exists()):
+        message = "Debian's chromium and chromium-driver are not installed (bash setup.sh installs them)"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(CHROMIUM)
+    for flag in (*CHROMIUM_FLAGS, f"--user-data-dir={tmp_path_factory.mktemp('chromium-profile')}",
+                 f"--window-size={WIDTH},1000"):
+        options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(options=options, service=Service(str(CHROMEDRIVER)))
+    yield driver
+    driver.quit()
+
+
+def load(browser, path: Path) -> None:
+    """Open a page from disk, with the browser log emptied first."""
+    browser.get_log("browser")
+    browser.get(path.resolve().as_uri())
+    assert browser.execute_script("return document.readyState") == "complete"
+
+
+def javascript_errors(browser) -> list[dict]:
+    return [entry for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+
+
+def assert_fits(browser) -> None:
+    """No horizontal overflow at 1280 px: the page, and every table inside its own box."""
+    assert browser.execute_script("return window.innerWidth") == WIDTH
+    assert browser.execute_script("return document.documentElement.scrollWidth <= window.innerWidth")
+    overflowing = browser.execute_script("""
+        return Array.from(document.querySelectorAll('table, svg, img')).filter(e => {
+            const box = e.getBoundingClientRect();
+            const parent = e.parentElement;
+            return box.right > window.innerWidth + 0.5 || parent.scrollWidth > parent.clientWidth + 0.5;
+        }).map(e => e.id || e.alt || e.tagName);""")
+    assert overflowing == []
+
+
+def assert_not_blank(browser, path: Path) -> None:
+    browser.save_screenshot(str(path))
+    with Image.open(path) as shot:
+        rgb = shot.convert("RGB")
+        assert rgb.size[0] == WIDTH
+        assert max(ImageStat.Stat(rgb).stddev) > 10
+        assert len(rgb.getcolors(maxcolors=1 << 20) or []) > 50
+
+
+def set_frame(browser, frame: int) -> None:
+    browser.execute_script("const s = document.getElementById('slider'); s.value = arguments[0];"
+                           "s.dispatchEvent(new Event('input'));", frame)
+
+
+def markers(browser) -> tuple[float, dict[str, tuple[float, float] | None]]:
+    """The scene's current time and each vehicle marker's data-x/data-y (None while hidden)."""
+    time_now, entries = browser.execute_script("""
+        return [Number(document.getElementById('scene').dataset.time),
+                Array.from(document.querySelectorAll('[data-vehicle]')).map(
+                    m => [m.dataset.vehicle, m.dataset.x, m.dataset.y])];""")
+    return time_now, {name: None if x == "" else (float(x), float(y)) for name, x, y in entries}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> Path:
+    """``modelgen table1`` on the first two cases, as a user runs it."""
+    out = tmp_path_factory.mktemp("table1")
+    subprocess.run([sys.executable, "-m", "modelgen", "table1", "--out", str(out), "--cases", "table1_case1",
+                    "table1_case2"], check=True, capture_output=True, text=True, timeout=600)
+    return out
+
+
+@pytest.fixture(scope="module")
+def case2_page(tmp_path_factory):
+    outcome = solve_scenario("table1_case2", SolveOptions(plots=False))
+    path = animation.write_animation(outcome.scenario, outcome.trajectories, tmp_path_factory.mktemp("case2"),
+                                     outcome.checks["separation"])
+    return outcome, path
+
+
+def test_table1_report_fits_and_shows_readable_figures(browser, report, tmp_path):
+    load(browser, report / "report.html")
+    assert javascript_errors(browser) == []
+    assert browser.execute_script("return document.querySelectorAll('table').length") == 2
+    assert_fits(browser)
+    figures = browser.execute_script("""
+        return Array.from(document.querySelectorAll('figure img')).map(
+            i => [i.alt, i.width, i.naturalWidth, i.closest('.figures').clientWidth]);""")
+    assert {name for name, *_ in figures} >= {"trajectories", "relative_motion"}
+    for name, width, natural, room in figures:
+        if name == "relative_motion":  # full width, or its natural size when smaller
+            assert width >= min(natural, room) - 2
+    assert_not_blank(browser, tmp_path / "report.png")
+
+
+def test_table1_report_names_the_linear_solver_of_each_case(browser, report):
+    load(browser, report / "report.html")
+    cells = browser.execute_script("""
+        return Array.from(document.querySelectorAll('table')).map(t => {
+            const column = Array.from(t.rows[0].cells).findIndex(c => c.textContent.trim() === 'linear solver');
+            return Array.from(t.rows).slice(1).map(r => r.cells[column].textContent.trim());
+        });""")
+    assert cells == [["ldlt", "ldlt"], ["ldlt", "ldlt"]]
+
+
+def test_table1_report_links_each_animation(browser, report):
+    """The pipeline writes animation.html whenever plots are on, in both settings' folders."""
+    load(browser, report / "report.html")
+    links = set(browser.execute_script("return Array.from(document.querySelectorAll('a')).map(a => a.getAttribute('href'))"))
+    for case in ("table1_case1", "table1_case2"):
+        for page in (f"{case}/animation.html", f"{case}/default/animation.html"):
+            assert (report / page).exists()
+            assert page in links
+
+
+def test_animation_page_fits_and_is_drawn(browser, case2_page, tmp_path):
+    _, path = case2_page
+    load(browser, path)
+    assert javascript_errors(browser) == []
+    assert_fits(browser)
+    assert_not_blank(browser, tmp_path / "animation.png")
+
+
+def test_slider_moves_the_vehicles_as_the_trajectories_say(browser, case2_page):
+    outcome, path = case2_page
+    load(browser, path)
+    readings = []
+    for frame in (animation.FRAMES // 4, animation.FRAMES // 2):
+        set_frame(browser, frame)
+        readings.append(markers(browser))
+    (t1, first), (t2, second) = readings
+    assert t2 > t1
+    moved = 0
+    for tr in outcome.trajectories:
+        for t, reading in ((t1, first), (t2, second)):
+            if not tr.exists(np.array([t]))[0]:
+                assert reading[tr.name] is None
+                continue
+            np.testing.assert_allclose(reading[tr.name], tr.poly_positions(np.array([t]), ("x", "y"))[:, 0], atol=2e-3)
+        if first[tr.name] and second[tr.name]:
+            moved += np.hypot(*np.subtract(second[tr.name], first[tr.name])) > 1.0
+    assert moved == len(outcome.trajectories)
+    assert javascript_errors(browser) == []
+
+
+def test_play_and_pause(browser, case2_page):
+    _, path = case2_page
+    load(browser, path)
+    button = browser.find_element("id", "play")
+    button.click()
+    time.sleep(0.5)
+    button.click()
+    frame = browser.execute_script("return Number(document.getElementById('scene').dataset.frame)")
+    assert frame > 0 and button.text == "Play"
+    time.sleep(0.3)
+    assert browser.execute_script("return Number(document.getElementById('scene').dataset.frame)") == frame
+
+
+def test_fifty_vehicles_play_smoothly(browser, tmp_path):
+    """Frame time at 50 vehicles, from the middle of the encounter (straight-line guesses: the page
+    is the same as for a solution, and they take no solve)."""
+    scenario = build("crossing", n=50, seed=0)
+    path = animation.write_animation(scenario, initial_guesses(scenario), tmp_path)
+    load(browser, path)
+    set_frame(browser, animation.FRAMES // 3)
+    browser.execute_script("window.animationStats.intervals.length = 0")
+    browser.find_element("id", "play").click()
+    time.sleep(3)
+    intervals = browser.execute_script("return window.animationStats.intervals")
+    assert len(intervals) >= 30
+    assert statistics.median(intervals) < FRAME_BUDGET_MS
+    assert javascript_errors(browser) == []
