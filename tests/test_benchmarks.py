@@ -26,7 +26,7 @@ SCRIPTS = [
     ("solver_overhead.py", r"eval speedup vs CasADi \(geometric mean\): \d+\.\dx", ("casadi",), True),
     ("table1.py", r"Table I speedup vs paper \(geometric mean\): \d+\.\dx", (), True),
     ("peers.py", r"build\+write Pyomo/modelgen \(geometric mean\): \d+\.\dx", ("casadi", "pyomo"), True),
-    ("robustness.py", r"best initialisation: (straight|potential), 1/1 solved and separated", (), True),
+    ("robustness.py", r"best initialisation: (straight|potential), 3/3 solved and separated", (), True),
     ("scaling.py", r"largest N solved and certified in under 60 s: (\d+|none)", (), True),
 ]
 

@@ -11,7 +11,7 @@ from collections.abc import Iterator
 
 from ..errors import ModelgenError
 
-SUBCOMMANDS = ("show", "example", "run", "sol", "solve", "table1")
+SUBCOMMANDS = ("show", "example", "run", "sol", "solve", "table1", "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:
