@@ -10,8 +10,9 @@ a solver option to every solve; ``--dual-time-bound`` bounds the pair duals' tim
 interval pairs, uniform points, no refinement) or the pipeline's default (rounds, certificates,
 refinement); ``--baseline DIR``: another checkout of this project (e.g. an earlier commit,
 ``git worktree add DIR COMMIT``) whose ``modelgen solve`` runs interleaved with ours, each repeat
-one after the other, in its own process; the columns then add its median solver time, the ratio
-ours / baseline and whether the finishing times agree to 0.05 s. ``--smoke`` is case 1 solved
+one after the other, in its own process; the columns then add its best solver time, the ratio of
+the best times ours / baseline (noise on a shared machine only adds time, so the minimum is the
+fairer figure) and whether the finishing times agree to 0.05 s. ``--smoke`` is case 1 solved
 once (explicit flags win).
 
 The paper's times were measured with AMPL + IPOPT on a 3.4 GHz quad-core desktop of about 2013;
@@ -89,7 +90,7 @@ def main() -> None:
     print(f"setting: {args.setting}" + (f"; baseline: {args.baseline}" if args.baseline else ""))
     ratios, solver_options = [], {}
     print(f"{'case':26} {'paper s':>8} {'solver median':>14} {'[min, max]':>18} {'pipeline median':>16} {'iters':>6} "
-          f"{'speedup':>8}" + (f" {'baseline s':>10} {'ours/base':>9} {'same times':>10}" if args.baseline else ""))
+          f"{'speedup':>8}" + (f" {'base best':>10} {'best/best':>9} {'same times':>10}" if args.baseline else ""))
     for case in (case for case in CASES if case.scenario in args.cases):
         scenario = configured(case.scenario, args.dual_time_bound)
         runs, baseline = [], []
@@ -112,9 +113,9 @@ def main() -> None:
         versus = ""
         if args.baseline:
             base = [b for b in baseline if b.get("status") == "solved"]
-            base_median = float(np.median([b["solver_time_s"] for b in base])) if base else float("nan")
+            base_best = float(min(b["solver_time_s"] for b in base)) if base else float("nan")
             agree = bool(base) and same_times(solved[0].finishing_times, base[0]["finishing_times"])
-            versus = f" {base_median:10.3f} {median / base_median:8.2f}x {'yes' if agree else 'no':>10}"
+            versus = f" {base_best:10.3f} {solver.min() / base_best:8.2f}x {'yes' if agree else 'no':>10}"
         print(f"{case.label[:26]:26} {case.paper_time_s or float('nan'):8.3f} {median:14.3f} "
               f"{f'[{solver.min():.3f}, {solver.max():.3f}]':>18} {float(np.median(pipeline)):16.3f} "
               f"{solved[0].iterations:6d} {f'{ratio:.1f}x' if ratio else '–':>8}{versus}{failed}", flush=True)

@@ -43,7 +43,8 @@ class SolverProfile:
     ``warm_start_options`` make it start from the given primal-dual point; ``wall_time_option``
     names its own wall-clock limit, so that it stops by itself and returns its last point;
     ``bound_suffixes`` says it reads ``ipopt_zL_in``/``ipopt_zU_in`` and writes ``..._out``;
-    ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win);
+    ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win),
+    and ``rounds_options`` further defaults when their avoidance is solved in rounds;
     ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
     without a solution (status ``failure`` or ``infeasible``).
     """
@@ -53,6 +54,7 @@ class SolverProfile:
     wall_time_option: str | None = None
     bound_suffixes: bool = False
     trajectory_options: Mapping[str, str] = field(default_factory=dict)
+    rounds_options: Mapping[str, str] = field(default_factory=dict)
     retry_options: Mapping[str, str] = field(default_factory=dict)
 
 
@@ -63,14 +65,15 @@ _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_s
                      "warm_start_mult_bound_push": "1e-10"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
-    # KKT systems MUMPS spends most of its time in per-call overhead. The adaptive barrier update
-    # converges where the monotone one stalls on large encounters with explicit evaluation states
-    # (a ring of 8 in rounds: 3000 iterations without a solution, 119 + 22 with it); where it ends
-    # in a too small search direction (a ring of 4), the monotone one finishes the job.
-    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True,
-                             {"linear_solver": "ldlt", "mu_strategy": "adaptive"}, {"mu_strategy": "monotone"}),
+    # KKT systems MUMPS spends most of its time in per-call overhead. In rounds, the adaptive barrier
+    # update converges where the monotone one stalls on large encounters with explicit evaluation
+    # states (a ring of 8: 3000 iterations without a solution, 119 + 22 with it); where it ends in a
+    # too small search direction (a ring of 4), the monotone one finishes the job.
+    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
+                             {"mu_strategy": "adaptive"}, {"mu_strategy": "monotone"}),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
-    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, {"mu_strategy": "adaptive"}),
+    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, {"mu_strategy": "adaptive"},
+                           {"mu_strategy": "monotone"}),
     # Any other AMPL solver: nothing is added to the user's options.
     "generic": SolverProfile("generic"),
 }

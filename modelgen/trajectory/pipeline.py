@@ -324,7 +324,8 @@ class _Case:
         guesses = self.timed("initial", lambda: initial_guesses(sc), lambda g: _initial_line(sc, g))
         self.solver_path = solvers.find_solver(self.options.solver or sc.solver)
         self.profile = solvers.solver_profile(self.options.profile, self.solver_path)
-        self.solver_options = {**self.profile.trajectory_options, **sc.solver_options, **self.options.solver_options}
+        defaults = {**self.profile.trajectory_options, **(self.profile.rounds_options if self.plan.rounds else {})}
+        self.solver_options = {**defaults, **sc.solver_options, **self.options.solver_options}
         self.files.update({"nl": str(self.out / f"{sc.name}.nl"), "row": str(self.out / f"{sc.name}.row"),
                            "col": str(self.out / f"{sc.name}.col"), "sol": str(self.out / f"{sc.name}.sol"),
                            "log": str(self.out / f"{sc.name}.log")})

@@ -1,9 +1,10 @@
-// ldlt.cpp - sparse LDL^T with a zero-diagonal-aware AMD order (see ldlt.hpp).
+// ldlt.cpp - sparse LDL^T with a zero-diagonal-aware AMD or METIS order (see ldlt.hpp).
 #include "ldlt.hpp"
 
 #include <algorithm>
 #include <cmath>
 
+#include <metis.h>
 #include <suitesparse/amd.h>
 
 namespace nlsolve {
@@ -56,6 +57,7 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
   perm_.clear();
   zero_diag_.assign(n, 0);
   reorders_ = 0;
+  unmatched_ = 0;
   return true;
 }
 
@@ -64,16 +66,15 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
 // Each eliminated prefix then has a perfect matching (partners in pairs, the others on their
 // diagonals), so no pivot vanishes structurally; a 1x1 order cannot give every matrix that,
 // and a node left without a partner goes last (Ipopt then regularizes and factorizes again).
-void SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
+std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) const {
   const int n = n_;
-  std::vector<int> amd(n);
+  std::vector<int> amd(n), perm;
   double control[AMD_CONTROL], info[AMD_INFO];
   amd_defaults(control);
-  if (n > 0 && amd_order(n, adj_p_.data(), adj_i_.data(), amd.data(), control, info) < AMD_OK)
+  if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd.data(), control, info) < AMD_OK)
     for (int i = 0; i < n; ++i) amd[i] = i;
   std::vector<char> emitted(n, 0), waiting(n, 0), claimed(n, 0);
   std::vector<std::vector<int>> waiters(n);
-  perm_.clear();
   auto free_partner = [&](int v) {
     for (int q = adj_p_[v]; q < adj_p_[v + 1]; ++q) {
       int u = adj_i_[q];
@@ -82,14 +83,14 @@ void SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
     return -1;
   };
   auto emit_with_partner = [&](int u) {
-    perm_.push_back(u);
+    perm.push_back(u);
     emitted[u] = 1;
     if (zero_diag[u]) return;
     for (int w : waiters[u])
       if (waiting[w] && !emitted[w]) {
         claimed[u] = 1;
         waiting[w] = 0;
-        perm_.push_back(w);
+        perm.push_back(w);
         emitted[w] = 1;
         break;
       }
@@ -104,7 +105,7 @@ void SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
     int u = free_partner(v);
     if (u >= 0) {
       claimed[u] = 1;
-      perm_.push_back(v);
+      perm.push_back(v);
       emitted[v] = 1;
     } else {
       waiting[v] = 1;
@@ -113,15 +114,220 @@ void SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   }
   for (int v : amd)
     if (!emitted[v]) {
-      perm_.push_back(v);
+      perm.push_back(v);
       emitted[v] = 1;
     }
+  return perm;
+}
+
+// Nested dissection (METIS_NodeND) of the graph in which every zero-diagonal node and a
+// non-zero-diagonal neighbour matched to it are one vertex of weight 2; a pair is eliminated
+// neighbour first, which gives the zero-diagonal node its pivot (as in amd_order).  The
+// matching is fixed before the order, so a pair cannot be split across a separator.  With a
+// previous order the vertices keep its sequence instead: a re-order then costs no dissection,
+// which takes as long as several factorizations.  Empty when METIS fails; unmatched counts the
+// nodes without a partner.
+std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
+                                         int& unmatched) const {
+  const int n = n_;
+  // Maximum matching of zero-diagonal nodes to distinct non-zero-diagonal neighbours: greedy
+  // (the free neighbour of least degree), then passes of augmenting-path searches (Pothen-Fan)
+  // until a pass finds none.
+  std::vector<int> mate(n, -1);
+  auto degree = [&](int v) { return adj_p_[v + 1] - adj_p_[v]; };
+  for (int v = 0; v < n; ++v) {
+    if (!zero_diag[v]) continue;
+    int best = -1;
+    for (int q = adj_p_[v]; q < adj_p_[v + 1]; ++q) {
+      int u = adj_i_[q];
+      if (!zero_diag[u] && mate[u] < 0 && (best < 0 || degree(u) < degree(best))) best = u;
+    }
+    if (best >= 0) {
+      mate[v] = best;
+      mate[best] = v;
+    }
+  }
+  std::vector<int> visited(n, -1), stack, cursor(n);
+  for (int pass = 0, found = 1; found; ++pass) {
+    found = 0;
+    for (int root = 0; root < n; ++root) {
+      if (!zero_diag[root] || mate[root] >= 0) continue;
+      // depth-first over zero-diagonal nodes; a step goes v -> u (not yet visited) -> mate[u]
+      stack.assign(1, root);
+      cursor[root] = adj_p_[root];
+      while (!stack.empty()) {
+        int v = stack.back(), next = -1;
+        while (cursor[v] < adj_p_[v + 1] && next < 0) {
+          int u = adj_i_[cursor[v]++];
+          if (zero_diag[u] || visited[u] == pass) continue;
+          visited[u] = pass;
+          if (mate[u] < 0) {
+            // augment along the stack: every v on it takes the u it went through
+            for (size_t t = stack.size(); t-- > 0;) {
+              int w = stack[t], prev = mate[w];
+              mate[w] = u;
+              mate[u] = w;
+              u = prev;
+            }
+            stack.clear();
+            found = 1;
+            break;
+          }
+          next = mate[u];
+        }
+        if (stack.empty()) break;
+        if (next >= 0) {
+          cursor[next] = adj_p_[next];
+          stack.push_back(next);
+        } else {
+          stack.pop_back();
+        }
+      }
+    }
+  }
+  // compressed graph: super-node of each node, members listed partner first
+  std::vector<int> super(n, -1), sp(1, 0), members;
+  for (int v = 0; v < n; ++v) {
+    if (super[v] >= 0 || (zero_diag[v] && mate[v] < 0)) continue;
+    int u = mate[v];
+    super[v] = static_cast<int>(sp.size()) - 1;
+    if (u >= 0) {
+      super[u] = super[v];
+      members.push_back(zero_diag[v] ? u : v);
+      members.push_back(zero_diag[v] ? v : u);
+    } else {
+      members.push_back(v);
+    }
+    sp.push_back(static_cast<int>(members.size()));
+  }
+  const int ns = static_cast<int>(sp.size()) - 1;
+  unmatched = static_cast<int>(std::count(super.begin(), super.end(), -1));
+  // a node without a partner goes right after the last of its neighbours (last if it has none),
+  // where its pivot is its Schur complement; at the very end these nodes would make a dense block (a warm start with
+  // zero bound multipliers has 15304 zero diagonals among 26492 rows: 4116 such nodes, 6.4M
+  // entries in L instead of 0.33M)
+  auto expand = [&](const std::vector<idx_t>& order) {
+    std::vector<int> placed, pos(n, -1);
+    placed.reserve(n);
+    for (int s : order)
+      for (int t = sp[s]; t < sp[s + 1]; ++t) {
+        pos[members[t]] = static_cast<int>(placed.size());
+        placed.push_back(members[t]);
+      }
+    std::vector<std::pair<int, int>> late;   // (position of the last neighbour, node)
+    for (int v = 0; v < n; ++v)
+      if (super[v] < 0) {
+        int last = adj_p_[v] == adj_p_[v + 1] ? static_cast<int>(placed.size()) - 1 : -1;
+        for (int q = adj_p_[v]; q < adj_p_[v + 1]; ++q) last = std::max(last, pos[adj_i_[q]]);
+        late.push_back({last, v});
+      }
+    std::sort(late.begin(), late.end());
+    std::vector<int> perm;
+    perm.reserve(n);
+    size_t next = 0;
+    for (; next < late.size() && late[next].first < 0; ++next) perm.push_back(late[next].second);
+    for (int k = 0; k < static_cast<int>(placed.size()); ++k) {
+      perm.push_back(placed[k]);
+      for (; next < late.size() && late[next].first == k; ++next) perm.push_back(late[next].second);
+    }
+    return perm;
+  };
+  std::vector<idx_t> mperm(ns);
+  if (!previous.empty()) {
+    std::vector<int> first(ns, n);
+    for (int k = 0; k < n; ++k)
+      if (super[previous[k]] >= 0) first[super[previous[k]]] = std::min(first[super[previous[k]]], k);
+    for (int s = 0; s < ns; ++s) mperm[s] = s;
+    std::sort(mperm.begin(), mperm.end(), [&](idx_t a, idx_t b) { return first[a] < first[b]; });
+    return expand(mperm);
+  }
+  std::vector<idx_t> xadj(1, 0), adjncy, vwgt(ns), miperm(ns);
+  std::vector<int> mark(ns, -1);
+  for (int s = 0; s < ns; ++s) {
+    mark[s] = s;
+    vwgt[s] = sp[s + 1] - sp[s];
+    for (int t = sp[s]; t < sp[s + 1]; ++t)
+      for (int q = adj_p_[members[t]]; q < adj_p_[members[t] + 1]; ++q) {
+        int w = super[adj_i_[q]];
+        if (w >= 0 && mark[w] != s) {
+          mark[w] = s;
+          adjncy.push_back(w);
+        }
+      }
+    xadj.push_back(static_cast<idx_t>(adjncy.size()));
+  }
+  if (adjncy.empty()) {
+    for (int s = 0; s < ns; ++s) mperm[s] = s;   // METIS 5.1 does not take a graph without edges
+  } else {
+    idx_t nv = ns, options[METIS_NOPTIONS];
+    METIS_SetDefaultOptions(options);
+    options[METIS_OPTION_NUMBERING] = 0;
+    if (METIS_NodeND(&nv, xadj.data(), adjncy.data(), vwgt.data(), options, mperm.data(), miperm.data()) != METIS_OK)
+      return {};
+  }
+  return expand(mperm);
+}
+
+// The first order of a pattern comes from the ordering asked for (from both, for automatic,
+// keeping the one with fewer entries in L); a re-order stays with the kind of the first.  A
+// METIS re-order that would leave more zero-diagonal nodes without a partner is refused (false,
+// the order is kept): the matrix is then singular whatever the order, and each such node, placed
+// last, fills L (Table I case 3: 20 re-orders in one factorization took nnz(L) from 27k to 276k).
+bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
+  std::vector<int> previous;
+  previous.swap(perm_);
+  const bool reorder = !previous.empty();
+  if (!reorder) chosen_ = ordering_ == Ordering::amd ? Ordering::amd : Ordering::metis;
+  if (chosen_ == Ordering::metis) {
+    int unmatched = 0;
+    perm_ = metis_order(zero_diag, previous, unmatched);
+    if (reorder && unmatched > unmatched_) {
+      perm_.swap(previous);
+      return false;
+    }
+    unmatched_ = unmatched;
+  }
+  if (perm_.empty()) {
+    perm_ = amd_order(zero_diag);
+    chosen_ = Ordering::amd;
+  } else if (!reorder && ordering_ == Ordering::automatic) {
+    std::vector<int> amd = amd_order(zero_diag), parent, lnz;
+    if (elimination_tree(amd, parent, lnz) < elimination_tree(perm_, parent, lnz)) {
+      perm_.swap(amd);
+      chosen_ = Ordering::amd;
+    }
+  }
+  if (chosen_ == Ordering::amd) unmatched_ = 0;   // not counted for AMD orders
   zero_diag_ = zero_diag;
   symbolic();
+  return true;
+}
+
+// Elimination tree of P A P^T (P from perm) and the entries of each column of L below the
+// diagonal (Davis' LDL symbolic phase, on the adjacency); returns their total.
+long SparseLDLT::elimination_tree(const std::vector<int>& perm, std::vector<int>& parent,
+                                  std::vector<int>& lnz) const {
+  const int n = n_;
+  std::vector<int> iperm(n), flag(n);
+  for (int k = 0; k < n; ++k) iperm[perm[k]] = k;
+  parent.assign(n, -1);
+  lnz.assign(n, 0);
+  long total = 0;
+  for (int k = 0; k < n; ++k) {
+    flag[k] = k;
+    for (int q = adj_p_[perm[k]]; q < adj_p_[perm[k] + 1]; ++q)
+      for (int i = iperm[adj_i_[q]]; i < k && flag[i] != k; i = parent[i]) {
+        if (parent[i] == -1) parent[i] = k;
+        ++lnz[i];
+        flag[i] = k;
+        ++total;
+      }
+  }
+  return total;
 }
 
 // Upper triangle of P A P^T with the slot of every pattern entry, the elimination tree and
-// the column counts of L (Davis' LDL symbolic phase).
+// the column counts of L.
 void SparseLDLT::symbolic() {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
@@ -150,17 +356,8 @@ void SparseLDLT::symbolic() {
     cp_[j + 1] = static_cast<int>(ci_.size());
   }
   cx_.assign(ci_.size(), 0.0);
-  parent_.assign(n, -1);
-  std::vector<int> flag(n), lnz(n, 0);
-  for (int k = 0; k < n; ++k) {
-    flag[k] = k;
-    for (int p = cp_[k]; p < cp_[k + 1]; ++p)
-      for (int i = ci_[p]; i < k && flag[i] != k; i = parent_[i]) {
-        if (parent_[i] == -1) parent_[i] = k;
-        ++lnz[i];
-        flag[i] = k;
-      }
-  }
+  std::vector<int> lnz;
+  elimination_tree(perm_, parent_, lnz);
   lp_.assign(n + 1, 0);
   for (int k = 0; k < n; ++k) lp_[k + 1] = lp_[k] + lnz[k];
   li_.assign(lp_[n], 0);
@@ -242,14 +439,23 @@ SparseLDLT::Status SparseLDLT::numeric(const double* val, int& bad_node) {
   return Status::ok;
 }
 
+// The order is chosen at the first factorization, and again (once per fall in the count) when
+// a METIS order left nodes without a partner and a later matrix has fewer zero diagonals: a warm
+// start's first matrix (zero bound multipliers) can have more zero diagonals than partners, and
+// Ipopt's regularized retries have none.
 SparseLDLT::Status SparseLDLT::factor(const double* val) {
-  if (perm_.empty()) {
+  if (perm_.empty() || unmatched_ > 0) {
     std::vector<char> zero(n_, 0);
     std::vector<double> diag(n_, 0.0);
     for (size_t k = 0; k < row_.size(); ++k)
       if (row_[k] == col_[k]) diag[row_[k]] += val[k];
     for (int i = 0; i < n_; ++i) zero[i] = diag[i] == 0.0;
-    choose_order(zero);
+    const int count = static_cast<int>(std::count(zero.begin(), zero.end(), 1));
+    if (perm_.empty() || count < zero_count_) {
+      perm_.clear();
+      zero_count_ = count;
+      choose_order(zero);
+    }
   }
   int bad = -1;
   Status st = numeric(val, bad);
@@ -257,7 +463,7 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
     ++reorders_;
     std::vector<char> zero = zero_diag_;
     zero[bad] = 1;
-    choose_order(zero);
+    if (!choose_order(zero)) break;
     st = numeric(val, bad);
   }
   return st;

@@ -6,7 +6,12 @@
 // per-call overhead (about 5x the arithmetic); this solver does only the arithmetic:
 //   - the ordering is approximate minimum degree (SuiteSparse AMD), adjusted so that a
 //     node whose diagonal is zero (a constraint row, a variable without curvature) is
-//     eliminated right after a neighbour of its own, which gives it a non-zero pivot;
+//     eliminated right after a neighbour of its own, which gives it a non-zero pivot; or
+//     METIS nested dissection of the graph in which each zero-diagonal node and its matched
+//     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
+//     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
+//     a METIS order that left nodes without a partner is chosen again when a later matrix has
+//     fewer zero diagonals (a warm start's first matrix, see factor() in ldlt.cpp);
 //   - the factorization is the up-looking sparse LDL^T with 1x1 pivots in that static
 //     order (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005);
 //   - the inertia is the sign count of D (Sylvester's law of inertia);
@@ -22,6 +27,12 @@ namespace nlsolve {
 
 class SparseLDLT {
  public:
+  enum class Ordering { amd, metis, automatic };
+  // Ordering used whenever the order is chosen (first factorization, re-orderings); default amd.
+  void set_ordering(Ordering o) { ordering_ = o; }
+  // The ordering the current order came from (amd or metis).
+  Ordering chosen_ordering() const { return chosen_; }
+
   // Pattern of the matrix: nz entries (row[k], col[k]), 0-based, either triangle, duplicates
   // allowed (their values are summed).  Returns false if an index is out of range.
   bool set_pattern(int n, int nz, const int* row, const int* col);
@@ -39,7 +50,11 @@ class SparseLDLT {
   long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
 
  private:
-  void choose_order(const std::vector<char>& zero_diag);
+  bool choose_order(const std::vector<char>& zero_diag);
+  std::vector<int> amd_order(const std::vector<char>& zero_diag) const;
+  std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
+                               int& unmatched) const;
+  long elimination_tree(const std::vector<int>& perm, std::vector<int>& parent, std::vector<int>& lnz) const;
   void symbolic();
   Status numeric(const double* val, int& bad_node);
   void equilibrate();
@@ -58,6 +73,10 @@ class SparseLDLT {
   int negatives_ = 0;
   int rank_ = 0;
   int reorders_ = 0;
+  int unmatched_ = 0;                     // zero-diagonal nodes without a partner in a METIS order
+  int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
+  Ordering ordering_ = Ordering::amd;
+  Ordering chosen_ = Ordering::amd;
   std::vector<double> work_;              // dense scratch of the factorization (kept zero)
   mutable std::vector<double> solve_work_;  // dense scratch of solve()
 };

@@ -1,14 +1,24 @@
-// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:  ldltcheck < matrix
+// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:  ldltcheck [amd|metis|auto] < matrix
 //
 // Input (whitespace separated): n nz, then nz lines "row col value" (0-based), then n
 // right-hand-side values.  Output: "singular rank" or "ok negatives factor_entries"
 // followed by the n solution values, one per line.
 #include <cstdio>
+#include <cstring>
 #include <vector>
 
 #include "ldlt.hpp"
 
-int main() {
+int main(int argc, char** argv) {
+  nlsolve::SparseLDLT f;
+  if (argc > 1) {
+    if (!std::strcmp(argv[1], "metis")) f.set_ordering(nlsolve::SparseLDLT::Ordering::metis);
+    else if (!std::strcmp(argv[1], "auto")) f.set_ordering(nlsolve::SparseLDLT::Ordering::automatic);
+    else if (std::strcmp(argv[1], "amd")) {
+      std::fprintf(stderr, "ldltcheck: the ordering is amd, metis or auto\n");
+      return 2;
+    }
+  }
   int n = 0, nz = 0;
   if (std::scanf("%d %d", &n, &nz) != 2 || n < 1 || nz < 0) {
     std::fprintf(stderr, "ldltcheck: expected 'n nz' on the first line\n");
@@ -26,7 +36,6 @@ int main() {
       std::fprintf(stderr, "ldltcheck: right-hand side %d missing\n", i + 1);
       return 2;
     }
-  nlsolve::SparseLDLT f;
   if (!f.set_pattern(n, nz, row.data(), col.data())) {
     std::fprintf(stderr, "ldltcheck: an index is out of range\n");
     return 2;

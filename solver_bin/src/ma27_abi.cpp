@@ -11,6 +11,9 @@ namespace nlsolve {
 
 namespace {
 
+SparseLDLT::Ordering g_ordering = SparseLDLT::Ordering::amd;
+LdltStats g_stats;
+
 std::vector<std::unique_ptr<SparseLDLT>>& factors() {
   static std::vector<std::unique_ptr<SparseLDLT>> all;
   return all;
@@ -36,6 +39,7 @@ void ldlt_ma27ad(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, ip
     col[k] = icn[k] - 1;
   }
   auto f = std::make_unique<SparseLDLT>();
+  f->set_ordering(g_ordering);
   if (*n < 1 || !f->set_pattern(*n, *nz, row.data(), col.data())) {
     info[0] = *iflag = 1;   // MA27: an index out of range
     return;
@@ -61,6 +65,10 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   iw[0] = ikeep[0];
   *maxfrt = 1;
   SparseLDLT::Status st = f->factor(a);
+  ++g_stats.factorizations;
+  g_stats.singular += st != SparseLDLT::Status::ok;
+  g_stats.factor_entries = f->factor_entries();
+  g_stats.ordering = f->chosen_ordering() == SparseLDLT::Ordering::metis ? "metis" : "amd";
   info[0] = st == SparseLDLT::Status::ok ? 0 : 3;
   info[1] = f->rank();
   info[14] = f->negatives();
@@ -73,8 +81,11 @@ void ldlt_ma27cd(ipfint* n, double* a, ipfint* la, ipfint* iw, ipfint* liw, doub
 
 }  // namespace
 
-void register_ldlt_as_ma27() {
+void register_ldlt_as_ma27(SparseLDLT::Ordering ordering) {
+  g_ordering = ordering;
   LSL_setMA27(ldlt_ma27ad, ldlt_ma27bd, ldlt_ma27cd, ldlt_ma27id);
 }
+
+LdltStats ldlt_stats() { return g_stats; }
 
 }  // namespace nlsolve

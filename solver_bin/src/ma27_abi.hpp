@@ -6,9 +6,19 @@
 // singular), INFO(2) the rank, INFO(15) the negative eigenvalues.  The factors live in the
 // driver; IKEEP(1) (after analysis) and IW(1) (after factorization) hold their handle.
 #pragma once
+#include "ldlt.hpp"
 
 namespace nlsolve {
 
-void register_ldlt_as_ma27();
+// Factorizations through the interface so far, and the order of the last factor set up.
+struct LdltStats {
+  long factorizations = 0;   // MA27BD calls
+  long singular = 0;         // of which reported singular
+  long factor_entries = 0;   // nnz(L) of the last factor
+  const char* ordering = "";  // "amd" or "metis": what the last factor's order came from
+};
+
+void register_ldlt_as_ma27(SparseLDLT::Ordering ordering);
+LdltStats ldlt_stats();
 
 }  // namespace nlsolve

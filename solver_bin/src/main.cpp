@@ -194,6 +194,10 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
      << ", \"nnz_hess\": " << ev.hess_row().size() << ", \"tape_nodes\": " << ev.tape_nodes()
      << ", \"terms\": " << ev.n_terms() << ", \"solve_result_num\": " << code << ", \"objective\": ";
   json_num(os, objective);
+  LdltStats ls = ldlt_stats();
+  if (ls.factorizations > 0)
+    os << ", \"ldlt_factorizations\": " << ls.factorizations << ", \"ldlt_singular\": " << ls.singular
+       << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_ordering\": \"" << ls.ordering << "\"";
   os << "}\n";
 }
 
@@ -203,7 +207,7 @@ bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions
                LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   if (opt.ldlt) {
-    register_ldlt_as_ma27();
+    register_ldlt_as_ma27(opt.ldlt_ordering);
     if (!(opt.wantsol & 8)) std::printf("linear solver: ldlt (the driver's sparse LDL^T, run through Ipopt's MA27 interface)\n");
   }
   // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
@@ -389,7 +393,7 @@ int main(int argc, char** argv) {
     res.lambda.assign(P.m, 0.0);
     res.obj = ev.obj_value();
   } else {
-    Ipopt::ApplicationReturnStatus rs;
+    Ipopt::ApplicationReturnStatus rs = Ipopt::Internal_Error;
     double ts = steady_seconds();
     if (!run_ipopt(P, ev, sign, opt, stop, last, st, res, rs)) return 1;
     t_solve = steady_seconds() - ts;

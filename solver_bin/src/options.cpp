@@ -82,6 +82,17 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       // the last linear_solver word decides, as for every other option
       opt.ldlt = v == "ldlt";
       opt.ipopt.push_back({k, opt.ldlt ? "ma27" : v});
+    } else if (k == "ldlt_ordering") {
+      if (v == "amd") {
+        opt.ldlt_ordering = SparseLDLT::Ordering::amd;
+      } else if (v == "metis") {
+        opt.ldlt_ordering = SparseLDLT::Ordering::metis;
+      } else if (v == "auto") {
+        opt.ldlt_ordering = SparseLDLT::Ordering::automatic;
+      } else {
+        err = "ldlt_ordering must be amd, metis or auto, got '" + v + "'";
+        return false;
+      }
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
     } else {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "IpIpoptApplication.hpp"
+#include "ldlt.hpp"
 
 namespace nlsolve {
 
@@ -16,6 +17,7 @@ struct DriverOptions {
   double max_wall_time = 0.0;   // seconds; 0 = no limit (enforced by the driver)
   int objno = 1;                // 1-based objective; 0 = none
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
+  SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
 
