@@ -1,4 +1,4 @@
-"""The table1 report and animation.html in a real browser: Debian's headless Chromium, driven by Selenium.
+"""The table1 report, animation.html and the sweep report in a real browser: Debian's headless Chromium, driven by Selenium.
 
 Each page is loaded from disk at 1280 px and checked for JavaScript errors, horizontal overflow
 and a blank screenshot; the animation's slider must move the vehicles as the trajectories say,
@@ -208,3 +208,17 @@ def test_fifty_vehicles_play_smoothly(browser, tmp_path):
     assert len(intervals) >= 30
     assert statistics.median(intervals) < FRAME_BUDGET_MS
     assert javascript_errors(browser) == []
+
+
+def test_sweep_report_fits_and_is_drawn(browser, tmp_path):
+    """The sweep report of a small sweep on a local cluster: no errors, fits 1280 px, plots drawn."""
+    from modelgen.sweep import run_sweep
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('[generator]\nkind = "random"\nseeds = [11, 14, 23]\n')
+    summary = run_sweep(spec, tmp_path / "out", workers=1, progress=False)
+    load(browser, Path(summary.files["report"]))
+    assert javascript_errors(browser) == []
+    assert browser.execute_script("return document.querySelectorAll('img').length") >= 2   # times, separation
+    assert_fits(browser)
+    assert_not_blank(browser, tmp_path / "sweep.png")
