@@ -134,3 +134,36 @@ def test_a_signal_to_modelgen_solve_leaves_no_solver_behind(tmp_path, sig):
         time.sleep(0.05)
     assert not _alive(solver), "the solver outlived modelgen"
     assert process.returncode != 0
+
+
+def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
+    """With a margin too small to select anything, the first NLP has no avoidance and its answer flies
+    through the other vehicles: the certification finds those interval pairs, the next round adds them,
+    and the final answer is separated with every left-out pair certified."""
+    from dataclasses import replace
+
+    from modelgen.trajectory import scenario as schema
+
+    sc = schema.load("table1_case2")
+    sc = replace(sc, avoidance=replace(sc.avoidance, margin=1e-9))
+    outcome = solve_scenario(sc, SolveOptions(out_dir=tmp_path, plots=False, refine=False))
+    rounds = outcome.to_json()["rounds"]
+    assert rounds[0]["pairs_in_nlp"] == 0 and len(rounds) >= 2
+    assert rounds[-1]["pairs_in_nlp"] > 0
+    assert outcome.status == "solved" and outcome.pairs_uncertified == 0
+    assert outcome.checks["separation"]["min_ratio"] >= 1 - 1e-6
+
+
+def test_certification_flags_the_pairs_an_unconstrained_answer_violates():
+    import numpy as np
+
+    from modelgen.trajectory import problem, rounds
+    from modelgen.trajectory import scenario as schema
+
+    sc = schema.load("table1_case2")
+    guesses = pipeline.initial_guesses(sc)
+    prob = problem.build(sc, pairs=np.zeros((0, 4)))
+    found = rounds.certification(prob, guesses)          # straight lines that meet: some pairs conflict
+    assert found.n_uncertified > 0 and found.in_nlp == 0
+    near = rounds.near_pairs(prob, guesses, found.uncertified, 1.0)
+    assert len(near) == found.n_uncertified              # an uncertified pair truly comes closer than d
