@@ -425,10 +425,8 @@ class _Case:
         """Interval pairs the solution brings near, and those left without a certificate (rounds only)."""
         if not self.plan.rounds or prob.zone is None:
             return np.zeros((0, 4), dtype=np.int64)
-        outside = rounds.candidates(prob)
-        outside = outside[~rounds.contains(prob.pairs, outside)]
-        near = rounds.near_pairs(prob, trajs, outside, self.plan.margin)
         self.certification = rounds.certification(prob, trajs)
+        near = rounds.near_pairs(prob, trajs, self.certification.outside, self.plan.margin)
         return rounds.merge(near, self.certification.uncertified)
 
     def refinement(self, prob: problem.Problem, trajs: list[Trajectory]) -> tuple[list[np.ndarray], np.ndarray] | None:
@@ -487,13 +485,10 @@ class _Case:
         return figures
 
     def limit_reached(self, message: str) -> None:
-        """Record where the limit struck; keep the point the solver returned, and check it if there is time."""
+        """Record where the limit struck; whatever point was read back before it stays in the result."""
         if self.limit is None:
             self.limit = {"seconds": self.options.time_limit, "stage": self.stage, "message": message}
         self.report("limit", message, time.perf_counter() - self.start)
-        if self.result is not None and not self.trajs and self.prob is not None:
-            with contextlib.suppress(Exception):
-                self.trajs = problem.trajectories(self.prob, self.result.value)
 
     def doubtful(self, status: str) -> str:
         """``solved`` becomes ``solved_doubtful`` when a left-out interval pair has no certificate, or

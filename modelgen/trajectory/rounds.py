@@ -22,12 +22,16 @@ from modelgen.trajectory.solution import Trajectory
 
 @dataclass(frozen=True)
 class Certification:
-    """The interval pairs outside the NLP: how many are proved, certified at the trajectory, or neither."""
+    """The interval pairs outside the NLP: how many are proved, certified at the trajectory, or neither.
+
+    ``outside`` holds those whose time windows can overlap: the ones a trajectory had to certify.
+    """
 
     in_nlp: int
     proved: int
     certified: int
     uncertified: np.ndarray
+    outside: np.ndarray
 
     @property
     def n_uncertified(self) -> int:
@@ -64,12 +68,13 @@ def near_pairs(prob: problem.Problem, trajs: list[Trajectory], rows: np.ndarray,
 def certification(prob: problem.Problem, trajs: list[Trajectory]) -> Certification:
     """Certify every interval pair outside the NLP at the trajectories ``trajs``."""
     every = certify.all_interval_pairs([v.ne for v in prob.vehicles])
-    outside = every[~contains(prob.pairs, every)]
-    proved = certify.never_overlap(outside, prob.eval_s, *problem.windows(prob))
-    rest = outside[~proved]
+    outside = ~contains(prob.pairs, every)
+    proved = outside & certify.never_overlap(every, prob.eval_s, *problem.windows(prob))
+    rest = every[outside & ~proved]
     positions, times = scaled_points(prob, trajs)
     found = certify.certify(rest, positions, times, prob.scenario.separation.shape, prob.zone_distance)
-    return Certification(len(prob.pairs), int(proved.sum()), int(found.certified.sum()), rest[~found.certified])
+    return Certification(len(prob.pairs), int(proved.sum()), int(found.certified.sum()), rest[~found.certified],
+                         rest)
 
 
 def contains(table: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -139,12 +144,17 @@ def remap_pairs(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.ndarr
     """The interval pairs of a refined grid that lie inside the old pairs: each old interval becomes its pieces."""
     if not len(pairs):
         return pairs
-    children = [refine.interval_map(o, n) for o, n in zip(old_s, new_s)]
+    maps = [refine.interval_map(o, n) for o, n in zip(old_s, new_s)]
+    width = max(len(m) for m in maps)
+    first = np.zeros((len(maps), width), dtype=np.int64)    # the old interval's first piece, per vehicle
+    count = np.zeros((len(maps), width), dtype=np.int64)    # and how many pieces it has (contiguous)
+    for v, pieces in enumerate(maps):
+        first[v, :len(pieces)] = [p[0] for p in pieces]
+        count[v, :len(pieces)] = [len(p) for p in pieces]
     for side in (0, 1):
         vehicle, interval = pairs[:, side], pairs[:, 2 + side]
-        counts = np.array([len(children[v][k]) for v, k in zip(vehicle, interval)])
-        pieces = np.concatenate([children[v][k] for v, k in zip(vehicle, interval)])
+        counts = count[vehicle, interval]
+        within = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         pairs = np.repeat(pairs, counts, axis=0)
-        pairs[:, 2 + side] = pieces
+        pairs[:, 2 + side] = np.repeat(first[vehicle, interval], counts) + within
     return np.unique(pairs, axis=0)
-
