@@ -24,6 +24,8 @@ SECONDS_LIMIT = 1.0
 # Cases the Python reader may accept: random bit flips, extra words after a segment key (the reader
 # ignores them), and integer variables where header line 7 fits (the reader supports them).
 ACCEPTED_SUFFIXES = ("-trailing-junk", "-integer-vars")
+# Cases whose peak memory is traced: the inflated counts and a body cut right after the header.
+TRACED = ("-n+1", "-m+1", "-nobj+1", "-n-huge", "-nzc+1", "-nzo+1", "-ncommon+1", "-cut-after-header")
 
 WORKER = r"""
 import json, resource, sys, time, tracemalloc
@@ -31,7 +33,7 @@ sys.path.insert(0, sys.argv[1])
 from pathlib import Path
 from malformed import cases
 import modelgen as mg
-TRACED = ("-n+1", "-m+1", "-nobj+1", "-n-huge", "-nzc+1", "-nzo+1", "-ncommon+1", "-cut-after-header")
+TRACED = tuple(json.loads(sys.argv[3]))
 path = Path(sys.argv[2])
 all_cases = cases()
 baseline = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -75,7 +77,7 @@ def _run(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory) -> list[dict]:
     nl = tmp_path_factory.mktemp("malformed") / "bad.nl"
-    run = _run(["-c", WORKER, str(REPO / "tests" / "solver_bin"), str(nl)])
+    run = _run(["-c", WORKER, str(REPO / "tests" / "solver_bin"), str(nl), json.dumps(TRACED)])
     assert run.returncode == 0, run.stderr[-2000:]
     return [json.loads(line) for line in run.stdout.splitlines()]
 
@@ -88,7 +90,8 @@ def cases_read(outcomes) -> list[dict]:
 def test_the_drivers_malformed_cases_are_all_read(cases_read):
     assert len(cases_read) > 300
     assert sum("-cut-" in o["name"] for o in cases_read) > 60
-    assert sum(o["peak"] > 0 for o in cases_read) > 50
+    traced = [o for o in cases_read if o["name"].endswith(TRACED)]
+    assert len(traced) > 40 and all(o["peak"] > 0 for o in traced)   # every traced case was measured
     assert any(o["name"].endswith("-n-huge") for o in cases_read)
 
 
