@@ -9,7 +9,7 @@ IPOPT_INC ?= /usr/include/coin
 LDLIBS   ?= -lipopt -lamd -lmetis
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/ma27_abi.cpp src/main.cpp
+DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
 all: bin/ipopt bin/nlcheck bin/ldltcheck

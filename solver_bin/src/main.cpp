@@ -18,6 +18,7 @@
 
 #include "IpIpoptApplication.hpp"
 #include "IpoptConfig.h"
+#include "console.hpp"
 #include "expr.hpp"
 #include "ma27_abi.hpp"
 #include "nl_reader.hpp"
@@ -205,11 +206,8 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
 // Returns false, with a message on stderr, when the options are rejected.
 bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions& opt, StopState& stop,
                LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  if (opt.ldlt) {
-    register_ldlt_as_ma27(opt.ldlt_ordering);
-    if (!(opt.wantsol & 8)) std::printf("linear solver: ldlt (the driver's sparse LDL^T, run through Ipopt's MA27 interface)\n");
-  }
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = make_application(opt.ldlt);
+  if (opt.ldlt) register_ldlt_as_ma27(opt.ldlt_ordering);
   // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
   std::string optfile = "ipopt.opt";
   DriverOptions passed = opt;
@@ -242,7 +240,8 @@ bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions
 void usage() {
   std::fprintf(stderr,
                "usage: ipopt stub[.nl] [-AMPL] [-o file.sol] [key=value ...]\n"
-               "       ipopt -v\n"
+               "       ipopt -v        (version)\n"
+               "       ipopt -=        (list the options)\n"
                "Options also come from the ipopt_options environment variable and ipopt.opt.\n");
 }
 
@@ -257,7 +256,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "-v" || a == "--version") {
-      std::printf("Ipopt %s (%s, Debian libipopt, MUMPS)\n", IPOPT_VERSION, kDriver);
+      std::printf("Ipopt %s (%s; Debian libipopt; linear solvers: mumps, the default, and ldlt, the "
+                  "driver's own sparse LDL^T)\n", IPOPT_VERSION, kDriver);
       return 0;
     } else if (a == "-AMPL") {
       ampl = true;
@@ -268,7 +268,11 @@ int main(int argc, char** argv) {
       eval_only = true;
     } else if (a.rfind("--stats=", 0) == 0) {
       stats_path = a.substr(8);
-    } else if (a == "-s" || a == "-e" || a == "-=") {
+    } else if (a == "-=") {
+      Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+      list_options(*app, stdout);
+      return 0;
+    } else if (a == "-s" || a == "-e") {
       // AMPL's other standard flags; accepted and ignored
     } else if (stub.empty() && !a.empty() && a[0] != '-' && a.find('=') == std::string::npos) {
       stub = a;
@@ -341,6 +345,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   double t_read = steady_seconds() - t0;
+  // Ipopt solves the continuous relaxation, as Ipopt's own AMPL driver does, and says so once.
+  if (P.nbinary + P.ninteger > 0)
+    std::printf("==> Warning: Treating %d binary and %d integer variables as continuous.\n\n", P.nbinary,
+                P.ninteger);
 
   const int used_objno = P.nobj == 0 ? -1 : objno;
   if (used_objno >= P.nobj) {

@@ -367,7 +367,13 @@ class Reader {
     P.flags = l6.size() > 3 ? static_cast<int>(l6[3]) : 0;
     auto l7 = header_ints(7, 2, "discrete variables");
     long ndiscrete = 0;
-    for (long x : l7) ndiscrete += x;
+    for (long x : l7) {
+      if (x < 0) fail("negative count of integer variables (header line 7)");
+      ndiscrete += x;
+    }
+    if (ndiscrete > P.n) fail("more integer and binary variables (header line 7) than variables");
+    P.nbinary = static_cast<int>(l7[0]);
+    P.ninteger = static_cast<int>(ndiscrete - l7[0]);
     auto l8 = header_ints(8, 2, "nonzeros in Jacobian, gradients");
     P.nzc = static_cast<int>(l8[0]);
     P.nzo = static_cast<int>(l8[1]);
@@ -378,9 +384,6 @@ class Reader {
     for (int i = 0; i < 5; ++i) P.ncommon[i] = static_cast<int>(l10[i]);
 
     // Refusals (clear messages, before reading the body).
-    if (ndiscrete > 0)
-      fail("integer or binary variables are not supported (header line 7): this driver solves "
-           "continuous NLPs only");
     if (P.nlogical > 0) fail("logical constraints are not supported (header line 2)");
     if (compl_) fail("complementarity constraints are not supported (header line 3)");
     if (P.nfunc > 0) fail("imported functions are not supported (header line 6)");

@@ -19,8 +19,8 @@ class NlError : public std::runtime_error {
 // and the bounds, x0 and y0 hold their defaults.
 using HeaderCallback = std::function<void(const Problem&)>;
 
-// Reads `path` (which must exist).  Refuses integer variables, logical and complementarity
-// constraints, imported functions and non-smooth operators with a clear NlError.
+// Reads `path` (which must exist); integer variables are counted (the solve relaxes them).
+// Refuses logical and complementarity constraints, imported functions and non-smooth operators with a clear NlError.
 Problem read_nl_file(const std::string& path, const HeaderCallback& on_header = nullptr);
 
 // Reads from memory; `name` is used in messages (the fuzz target and tests use this).

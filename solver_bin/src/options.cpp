@@ -3,21 +3,39 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <cstdio>
 
 namespace nlsolve {
 
+namespace {
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
+}  // namespace
+
+// Words end at white space outside quotes, so ipopt_options='linear_solver="ma27" x=1' keeps a quoted
+// value whole, as ASL does; the quotes stay on the word and unquote() takes them off.
 std::vector<std::string> split_words(const std::string& s) {
   std::vector<std::string> w;
   size_t i = 0;
   while (i < s.size()) {
-    while (i < s.size() && (s[i] == ' ' || s[i] == '\t' || s[i] == '\n' || s[i] == '\r')) ++i;
+    while (i < s.size() && is_space(s[i])) ++i;
     if (i >= s.size()) break;
     size_t j = i;
-    while (j < s.size() && s[j] != ' ' && s[j] != '\t' && s[j] != '\n' && s[j] != '\r') ++j;
+    char quote = 0;
+    while (j < s.size() && (quote || !is_space(s[j]))) {
+      if (quote && s[j] == quote) quote = 0;
+      else if (!quote && (s[j] == '"' || s[j] == '\'')) quote = s[j];
+      ++j;
+    }
     w.push_back(s.substr(i, j - i));
     i = j;
   }
   return w;
+}
+
+std::string unquote(const std::string& v) {
+  if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front())
+    return v.substr(1, v.size() - 2);
+  return v;
 }
 
 namespace {
@@ -51,6 +69,7 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       }
       v = words[++i];
     }
+    v = unquote(v);
     if (k.empty()) {
       err = "empty option name in '" + words[i] + "'";
       return false;
@@ -102,6 +121,22 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
   // MC19 scaling belongs to HSL and is not there with ldlt; an explicit choice still wins
   if (opt.ldlt) opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
   return true;
+}
+
+void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
+  const char* own[][2] = {
+      {"wantsol", "write .sol (1), print primals (2), duals (4), no solution message (8); AMPL's bits"},
+      {"max_wall_time", "wall-clock limit in seconds from the start of the process, in every phase"},
+      {"objno", "objective to use, 1-based; 0 = none (feasibility)"},
+      {"outlev", "synonym of print_level"},
+      {"linear_solver", "Ipopt's linear_solver, plus ldlt: the driver's sparse LDL^T"},
+      {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
+  };
+  for (const auto& kv : own) std::fprintf(out, "%-36s %s\n", kv[0], kv[1]);
+  for (const auto& kv : app.RegOptions()->RegisteredOptionsList()) {
+    if (kv.first == "linear_solver") continue;
+    std::fprintf(out, "%-36s %s\n", kv.first.c_str(), kv.second->ShortDescription().c_str());
+  }
 }
 
 bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt, std::string& err) {

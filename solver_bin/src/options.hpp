@@ -2,6 +2,7 @@
 // environment variable and the command line (the command line wins), the driver's own
 // keywords, and everything else handed to Ipopt with the type Ipopt registered for it.
 #pragma once
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
@@ -21,9 +22,16 @@ struct DriverOptions {
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
 
-// Splits "a=1 b 2 c=x" into words; returns false with err set on a malformed list.
+// Reads the words "a=1 b 2 c=\"x\" d='y'" (key=value, key value, values quoted or not);
+// returns false with err set on a malformed list.
 bool parse_option_words(const std::vector<std::string>& words, DriverOptions& opt, std::string& err);
+// Splits at white space outside single or double quotes.
 std::vector<std::string> split_words(const std::string& s);
+// A value without the one pair of matching quotes around it, if it has them.
+std::string unquote(const std::string& v);
+
+// Prints every keyword the driver takes, one per line (name, then what it does), as ASL's -= does.
+void list_options(Ipopt::IpoptApplication& app, std::FILE* out);
 
 // Sets the Ipopt options on app; returns false with err naming the offending option.
 bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt, std::string& err);

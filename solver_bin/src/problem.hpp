@@ -52,6 +52,7 @@ struct Problem {
   int nlvc = 0, nlvo = 0, nlvb = 0;
   int nfunc = 0, arith = 0, flags = 0;
   int nzc = 0, nzo = 0;
+  int nbinary = 0, ninteger = 0;   // header line 7: binary, and other integer variables (relaxed)
   int maxrowname = 0, maxcolname = 0;
   int ncommon[5] = {0, 0, 0, 0, 0};   // b, c, o, c1, o1
   int nv() const { return ncommon[0] + ncommon[1] + ncommon[2] + ncommon[3] + ncommon[4]; }

@@ -88,6 +88,29 @@ void NlTNLP::initial_bound_multipliers(Number* z_L, Number* z_U) const {
   }
 }
 
+namespace {
+// A scaling_factor suffix as factors, 1 where it lists none or a non-positive value (ASL's rule).
+bool scaling_factors(const Problem& p, int target, int count, Number* out) {
+  const Suffix* s = find_suffix(p.suffixes, "scaling_factor", target);
+  if (!s) return false;
+  std::vector<double> v = dense_values(s, count);
+  for (int i = 0; i < count; ++i) out[i] = v[i] > 0 ? v[i] : 1.0;
+  return true;
+}
+}  // namespace
+
+bool NlTNLP::get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index n, Number* x_scaling,
+                                    bool& use_g_scaling, Index m, Number* g_scaling) {
+  obj_scaling = 1.0;
+  if (ev_.objno() >= 0) {
+    std::vector<double> objective(p_.nobj, 1.0);
+    if (scaling_factors(p_, SUFFIX_OBJ, p_.nobj, objective.data())) obj_scaling = objective[ev_.objno()];
+  }
+  use_x_scaling = scaling_factors(p_, SUFFIX_VAR, n, x_scaling);
+  use_g_scaling = scaling_factors(p_, SUFFIX_CON, m, g_scaling);
+  return true;
+}
+
 bool NlTNLP::eval_f(Index, const Number* x, bool new_x, Number& obj_value) {
   Timer t(st_.t_f, st_.n_f);
   if (must_stop(kEvalRefusalDelay)) return false;   // ends a long line search too

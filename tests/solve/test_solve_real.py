@@ -202,3 +202,64 @@ def test_run_json_reports_errors_as_status_error(tmp_path, capsys):
     code, out, _ = cli(["run", str(nl), "--solver", str(tmp_path / "no-such-solver"), "--json"], capsys)
     summary = json.loads(out)
     assert code == 2 and summary["status"] == "error" and "does not exist" in summary["message"]
+
+
+def test_integer_variables_are_relaxed_with_one_warning(driver, tmp_path):
+    """As Ipopt's own AMPL driver does: the continuous relaxation, and one warning line that counts
+    the binary and the other integer variables. The relaxed optimum comes from scipy's LP solver."""
+    from scipy.optimize import linprog
+
+    weights, values, capacity = np.array([12, 7, 11, 8, 9]), np.array([24, 13, 23, 15, 16]), 26
+    m = mg.Model("knapsack_relaxed")
+    take = m.var("take", len(weights), binary=True)
+    extra = m.var("extra", 1, lb=0, ub=2, integer=True)
+    m.maximize(mg.sum(values * take) + 3 * extra[0])
+    m.subject_to("capacity", mg.sum(weights * take) + 4 * extra[0] <= capacity)
+    r = solve(m, solver=driver, run_dir=tmp_path, options={"tol": 1e-10})
+    lp = linprog(-np.append(values, 3), A_ub=[np.append(weights, 4)], b_ub=[capacity],
+                 bounds=[(0, 1)] * len(weights) + [(0, 2)])
+    assert r.status is Status.SOLVED
+    assert r.objective == pytest.approx(-lp.fun, rel=1e-7)
+    warnings = [line for line in r.log.splitlines() if "Warning" in line]
+    assert warnings == ["==> Warning: Treating 5 binary and 1 integer variables as continuous."]
+
+
+def _final_scaled_unscaled(log: str, label: str) -> tuple[float, float]:
+    line = next(line for line in log.splitlines() if line.startswith(label))
+    scaled, unscaled = line.split(":", 1)[1].split()
+    return float(scaled), float(unscaled)
+
+
+@pytest.mark.parametrize("maximize", [False, True])
+def test_scaling_factor_suffixes_with_user_scaling(driver, tmp_path, maximize):
+    """scaling_factor on the objective, the constraints and the variables reaches Ipopt with
+    nlp_scaling_method=user-scaling (Ipopt's final report shows the scaled values), and is ignored
+    otherwise. Stopped after 3 iterations, so that the violation is far from zero."""
+    def model(with_variable_scaling: bool) -> mg.Model:
+        m = mg.Model("hs071_scaled")
+        x = m.var("x", shape=4, lb=1.0, ub=5.0, init=[1, 5, 5, 1])
+        f = x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]
+        objective = m.maximize(-f) if maximize else m.minimize(f)
+        m.subject_to("prod", x[0] * x[1] * x[2] * x[3] >= 25)
+        m.subject_to("norm", mg.sum(x ** 2) == 40)
+        m.suffix("scaling_factor", objective, 0.5)
+        m.suffix("scaling_factor", "prod", 0.01)
+        m.suffix("scaling_factor", "norm", 0.01)
+        if with_variable_scaling:
+            m.suffix("scaling_factor", x, [10.0, 1.0, 1.0, 0.1])
+        return m
+
+    def run(m: mg.Model, folder: str, method: str) -> mg.Result:
+        return solve(m, solver=driver, run_dir=tmp_path / folder, stream=False,
+                     options={"nlp_scaling_method": method, "max_iter": 3})
+
+    plain = run(model(False), "plain", "user-scaling")
+    objective = _final_scaled_unscaled(plain.log, "Objective")
+    violation = _final_scaled_unscaled(plain.log, "Constraint violation")
+    assert objective[0] == pytest.approx(0.5 * objective[1], rel=1e-12)
+    assert violation[0] == pytest.approx(0.01 * violation[1], rel=1e-12) and violation[1] > 0.1
+    ignored = run(model(False), "ignored", "none")
+    assert _final_scaled_unscaled(ignored.log, "Constraint violation")[0] == pytest.approx(
+        _final_scaled_unscaled(ignored.log, "Constraint violation")[1], rel=1e-12)
+    scaled_x = run(model(True), "scaled_x", "user-scaling")
+    assert not np.allclose(scaled_x.x_flat, plain.x_flat, rtol=1e-6)

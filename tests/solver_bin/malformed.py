@@ -98,7 +98,9 @@ def count_mutations(name: str, data: bytes) -> list[Case]:
     v = list(l10)
     v[0] += 1
     out.append(Case(f"{name}-ncommon+1", with_header_line(data, 10, " " + " ".join(map(str, v)))))
-    out.append(Case(f"{name}-integer-vars", with_header_line(data, 7, " 0 2 0 0 0")))
+    # two integer variables: a valid file, which the driver relaxes with a warning
+    out.append(Case(f"{name}-integer-vars", with_header_line(data, 7, " 0 2 0 0 0"), must_fail=False))
+    out.append(Case(f"{name}-integer-vars-too-many", with_header_line(data, 7, f" 0 {l2[0] + 1} 0 0 0")))
     out.append(Case(f"{name}-imported-funcs", with_header_line(data, 6, " 0 1 0 1")))
     out.append(Case(f"{name}-logical-cons", with_header_line(data, 2, " " + " ".join(map(str, l2[:5] + [0] * (5 - len(l2[:5])) + [1])))))
     out.append(Case(f"{name}-complementarity", with_header_line(data, 3, " 1 1 2 0 0 0")))

@@ -165,7 +165,7 @@ def test_ldlt_is_announced_and_used(driver, tmp_path):
     nl.write_bytes((FIXTURES / "hs071.nl").read_bytes())
     r = run(driver, nl, "-AMPL", "linear_solver=ldlt")
     assert r.returncode == 0, r.stderr
-    assert "linear solver: ldlt" in r.stdout and "running with linear solver ma27" in r.stdout
+    assert "running with linear solver ldlt." in r.stdout and "ma27" not in r.stdout
     assert "EXIT: Optimal Solution Found." in r.stdout
 
 
@@ -176,5 +176,5 @@ def test_last_linear_solver_word_wins(driver, tmp_path):
     nl.write_bytes((FIXTURES / "hs071.nl").read_bytes())
     r = run(driver, nl, "-AMPL", "linear_solver=ldlt", "linear_solver=mumps")
     assert r.returncode == 0, r.stderr
-    assert "linear solver: ldlt" not in r.stdout and "running with linear solver mumps" in r.stdout
+    assert "linear solver ldlt" not in r.stdout and "running with linear solver mumps" in r.stdout
     assert "EXIT: Optimal Solution Found." in r.stdout

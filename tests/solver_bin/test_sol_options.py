@@ -118,6 +118,7 @@ def test_stub_without_suffix_and_o_flag(driver, tmp_path):
 def test_version_and_usage(driver):
     r = run(driver, "-v")
     assert r.returncode == 0 and "3.11.9" in r.stdout
+    assert "mumps" in r.stdout and "ldlt" in r.stdout
     import subprocess
     r = subprocess.run([str(driver)], capture_output=True, text=True)
     assert r.returncode == 1 and "usage" in r.stderr
@@ -168,6 +169,45 @@ def test_options_sources(driver, tmp_path):
     r = run(driver, tmp_path / "p.nl", "-AMPL", *QUIET, "tol=1e-9", "mu_strategy=adaptive",
             "linear_solver=mumps", "acceptable_iter=5", "hessian_approximation=limited-memory")
     assert r.returncode == 0 and read_sol(sol).solve_result_num == 0
+
+
+def test_quoted_values_as_asl_reads_them(driver, tmp_path):
+    """Pyomo sends string options quoted (linear_solver="mumps"); the quotes come off, in argv and in
+    ipopt_options, where a quoted value may hold spaces."""
+    shutil.copyfile(FIXTURES / "hs071.nl", tmp_path / "p.nl")
+    sol = tmp_path / "p.sol"
+    r = run(driver, tmp_path / "p.nl", "-AMPL", *QUIET, 'linear_solver="mumps"', "mu_strategy='adaptive'",
+            'max_iter="1"')
+    assert r.returncode == 0, r.stderr
+    assert read_sol(sol).solve_result_num == 400
+    (tmp_path / "my options.opt").write_text("max_iter 1\n")
+    r = run(driver, "p.nl", "-AMPL", cwd=tmp_path,
+            env={"ipopt_options": 'sb=yes print_level=0 option_file_name="my options.opt"'})
+    assert r.returncode == 0, r.stderr
+    assert read_sol(sol).solve_result_num == 400
+    r = run(driver, tmp_path / "p.nl", "-AMPL", *QUIET, 'mu_strategy="bogus"')
+    assert r.returncode == 1 and "'bogus'" in r.stderr
+
+
+def test_invalid_option_in_options_file(driver, tmp_path):
+    """As with Ipopt's own driver: Ipopt's OPTION_INVALID report, a non-zero exit and no .sol."""
+    shutil.copyfile(FIXTURES / "hs071.nl", tmp_path / "p.nl")
+    (tmp_path / "p.opt").write_text("bogus_option 5\n")
+    r = run(driver, "p.nl", "-AMPL", 'option_file_name="p.opt"', cwd=tmp_path)
+    assert r.returncode == 1
+    assert "OPTION_INVALID" in r.stdout and 'Read Option: "bogus_option". It is not a valid option' in r.stdout
+    assert not (tmp_path / "p.sol").exists()
+
+
+def test_option_listing(driver):
+    """-= lists every keyword, name first, and exits 0 (ASL's convention)."""
+    r = run(driver, "-=")
+    assert r.returncode == 0, r.stderr
+    names = [line.split()[0] for line in r.stdout.splitlines() if line.strip()]
+    assert len(names) == len(set(names)) > 200
+    for name in ("wantsol", "max_wall_time", "ldlt_ordering", "linear_solver", "tol", "max_iter",
+                 "nlp_scaling_method", "option_file_name"):
+        assert name in names
 
 
 @pytest.mark.parametrize("bad", ["no_such_option=1", "max_iter=abc", "tol=x", "mu_strategy=bogus",
