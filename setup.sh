@@ -4,10 +4,13 @@
 # reports), and the AMPL-interfaced Ipopt driver in solver_bin/bin/ipopt.
 set -euo pipefail
 cd "$(dirname "$0")"
+# first the driver: its set-up also installs the C++ compiler that builds modelgen's text formatter
+bash solver_bin/setup.sh
 python3 -m venv --help >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq python3-venv; }
 [ -x .venv/bin/python ] || python3 -m venv .venv
 stamp=.venv/.modelgen-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ modelgen/nl/_textformat.cpp -nt "$stamp" ] ||
+   ! compgen -G "modelgen/nl/_textformat*.so" >/dev/null; then
   echo "setup: installing modelgen and its extras into .venv"
   .venv/bin/python -m pip install -q --upgrade pip
   .venv/bin/python -m pip install -q -e ".[test,plots,bench]"
@@ -24,4 +27,3 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo apt-get update -qq
   $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
-bash solver_bin/setup.sh

@@ -185,19 +185,11 @@ class _Text:
         """``J``/``G`` segments. Long runs of rows with the same entry count (a family's rows
         usually are) are written as uniform records, one per row; the other rows are written in
         bounded chunks by the general path."""
-        lengths = np.diff(entries.indptr)
-        present = np.flatnonzero(lengths)
-        change = np.flatnonzero(np.diff(lengths[present])) + 1
-        starts = np.concatenate([[0], change])
-        stops = np.concatenate([change, [len(present)]])
-        width = lengths[present[starts]] if len(present) else np.zeros(0, np.int64)
-        uniform = (stops - starts >= UNIFORM_ROWS_MIN) & (width <= UNIFORM_WIDTH_MAX)
-        pending = 0
-        for i in np.flatnonzero(uniform):
-            self._general_entries(key, entries, present[pending:starts[i]], first)
-            self._uniform_entries(key, entries, present[starts[i]:stops[i]], int(width[i]), first)
-            pending = stops[i]
-        self._general_entries(key, entries, present[pending:], first)
+        for rows, width in _row_runs(entries):
+            if width:
+                self._uniform_entries(key, entries, rows, width, first)
+            else:
+                self._general_entries(key, entries, rows, first)
 
     def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
         for at in range(0, len(rows), CHUNK):
@@ -219,7 +211,7 @@ class _Text:
             offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
             nnz = int(lengths.sum())
             owner = np.repeat(np.arange(len(part)), lengths)
-            index = entries.indptr[part][owner] + np.arange(nnz) - offsets[owner]
+            index = _entry_index(entries.indptr, part, lengths)
             headers = tb.stack([tb.const_block(key, len(part)), tb.int_block(part + first), tb.const_block(" ", len(part)),
                                 tb.int_block(lengths), tb.const_block("\n", len(part))], len(part))
             opens_row = np.zeros(nnz, dtype=bool)
@@ -295,23 +287,69 @@ class _Binary:
         self.out.write(b"k" + np.int32(len(counts)).tobytes() + counts.astype("<i4").tobytes())
 
     def entries(self, key: str, entries: Entries, first: int = 0) -> None:
-        lengths = np.diff(entries.indptr)
-        present = np.flatnonzero(lengths)
-        if not len(present):
+        """``J``/``G`` segments: runs of rows with the same entry count as fixed-width records
+        (key, row, count, then count (column, value) pairs), the other rows by byte offsets."""
+        for rows, width in _row_runs(entries):
+            if width:
+                self._uniform_entries(key, entries, rows, width, first)
+            else:
+                self._general_entries(key, entries, rows, first)
+
+    def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
+        span = slice(int(entries.indptr[rows[0]]), int(entries.indptr[rows[-1] + 1]))
+        rec = np.empty(len(rows), dtype=[("k", "S1"), ("i", "<i4"), ("m", "<i4"),
+                                         ("j", [("c", "<i4"), ("v", "<f8")], (width,))])
+        rec["k"], rec["i"], rec["m"] = key, rows + first, width
+        rec["j"]["c"] = entries.cols[span].reshape(-1, width)
+        rec["j"]["v"] = entries.vals[span].reshape(-1, width)
+        self.out.write(rec.tobytes())
+
+    def _general_entries(self, key: str, entries: Entries, rows: np.ndarray, first: int) -> None:
+        if not len(rows):
             return
-        head = np.zeros(len(present), dtype=[("k", "S1"), ("i", "<i4"), ("m", "<i4")])
-        head["k"], head["i"], head["m"] = key, present + first, lengths[present]
-        body = np.zeros(len(entries.cols), dtype=[("j", "<i4"), ("v", "<f8")])
-        body["j"], body["v"] = entries.cols, entries.vals
+        lengths = entries.indptr[rows + 1] - entries.indptr[rows]
+        index = _entry_index(entries.indptr, rows, lengths)
+        head = np.zeros(len(rows), dtype=[("k", "S1"), ("i", "<i4"), ("m", "<i4")])
+        head["k"], head["i"], head["m"] = key, rows + first, lengths
+        body = np.zeros(len(index), dtype=[("j", "<i4"), ("v", "<f8")])
+        body["j"], body["v"] = entries.cols[index], entries.vals[index]
         head_bytes = head.view(np.uint8).reshape(-1, 9)
         body_bytes = body.view(np.uint8).reshape(-1, 12)
-        head_off = np.arange(len(present)) * 9 + entries.indptr[present] * 12
-        buf = np.zeros(len(present) * 9 + len(body) * 12, dtype=np.uint8)
-        buf[head_off[:, None] + np.arange(9)] = head_bytes
-        entry_row = np.repeat(np.arange(len(present)), lengths[present])
-        body_off = (entry_row + 1) * 9 + np.arange(len(body)) * 12
-        buf[body_off[:, None] + np.arange(12)] = body_bytes
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        buf = np.zeros(len(rows) * 9 + len(body) * 12, dtype=np.uint8)
+        buf[(np.arange(len(rows)) * 9 + starts * 12)[:, None] + np.arange(9)] = head_bytes
+        entry_row = np.repeat(np.arange(len(rows)), lengths)
+        buf[((entry_row + 1) * 9 + np.arange(len(body)) * 12)[:, None] + np.arange(12)] = body_bytes
         self.out.write(buf.tobytes())
+
+
+def _entry_index(indptr: np.ndarray, rows: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Positions in ``cols``/``vals`` of the entries of ``rows``, row after row."""
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    owner = np.repeat(np.arange(len(rows)), lengths)
+    return indptr[rows][owner] + np.arange(int(lengths.sum())) - offsets[owner]
+
+
+def _row_runs(entries: Entries) -> list[tuple[np.ndarray, int]]:
+    """The non-empty rows in order, as ``(rows, width)`` pieces: ``width`` > 0 for a long run of rows
+    with ``width`` entries each (written as uniform records), 0 for rows of mixed lengths."""
+    lengths = np.diff(entries.indptr)
+    present = np.flatnonzero(lengths)
+    change = np.flatnonzero(np.diff(lengths[present])) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [len(present)]])
+    width = lengths[present[starts]] if len(present) else np.zeros(0, np.int64)
+    uniform = (stops - starts >= UNIFORM_ROWS_MIN) & (width <= UNIFORM_WIDTH_MAX)
+    pieces: list[tuple[np.ndarray, int]] = []
+    pending = 0
+    for i in np.flatnonzero(uniform):
+        if pending < starts[i]:
+            pieces.append((present[pending:starts[i]], 0))
+        pieces.append((present[starts[i]:stops[i]], int(width[i])))
+        pending = stops[i]
+    if pending < len(present):
+        pieces.append((present[pending:], 0))
+    return pieces
 
 
 def _put_doubles(buf: np.ndarray, offsets: np.ndarray, values: np.ndarray) -> None:
