@@ -308,6 +308,65 @@ void Evaluator::compile_term(const Problem& p, int fn, int root, double w) {
   terms_.push_back(t);
 }
 
+// Which pairs (j, l >= j) of the term's local variables its Hessian can join, in hpos_ order.
+// Forward over the tape: dep[i] is the set of variables node i depends on; a node whose operation
+// has a nonzero second partial in its operands joins every variable of one operand with every
+// variable of the other (d2ab) or of itself (d2aa, d2bb). Products have no d2aa or d2bb, quotients
+// no d2aa, abs and x^1 none at all; an affine node leaves out the operands it weighs by 0.
+std::vector<char> Evaluator::hessian_pattern(const Term& T) const {
+  const int K = T.nv;
+  const size_t words = (static_cast<size_t>(K) + 63) / 64;
+  std::vector<uint64_t> dep(static_cast<size_t>(T.len) * words, 0);
+  std::vector<char> joined(static_cast<size_t>(K) * K, 0);
+  auto set_of = [&](int i) { return dep.data() + static_cast<size_t>(i) * words; };
+  auto join = [&](const uint64_t* a, const uint64_t* b) {
+    for (size_t wa = 0; wa < words; ++wa)
+      for (uint64_t ba = a[wa]; ba; ba &= ba - 1) {
+        const int j = static_cast<int>(wa * 64 + __builtin_ctzll(ba));
+        for (size_t wb = 0; wb < words; ++wb)
+          for (uint64_t bb = b[wb]; bb; bb &= bb - 1) {
+            const int l = static_cast<int>(wb * 64 + __builtin_ctzll(bb));
+            joined[static_cast<size_t>(std::min(j, l)) * K + std::max(j, l)] = 1;
+          }
+      }
+  };
+  const TNode* nd = nodes_.data() + T.start;
+  for (int i = 0; i < T.len; ++i) {
+    const TNode& q = nd[i];
+    uint64_t* d = set_of(i);
+    switch (q.op) {
+      case T_VAR: d[q.b / 64] |= uint64_t{1} << (q.b % 64); break;
+      case T_CONST: break;
+      case T_AFF: {
+        const int32_t* k = aff_kid_.data() + q.a;
+        const double* weight = aff_w_.data() + q.a;
+        for (int jj = 0; jj < q.b; ++jj)   // 0 * x adds nothing (files written with 0 coefficients)
+          if (weight[jj] != 0.0)
+            for (size_t w = 0; w < words; ++w) d[w] |= set_of(k[jj])[w];
+        break;
+      }
+      default: {
+        const uint64_t* a = set_of(q.a);
+        const uint64_t* b = is_binary(q.op) ? set_of(q.b) : nullptr;
+        for (size_t w = 0; w < words; ++w) d[w] = a[w] | (b ? b[w] : 0);
+        switch (q.op) {
+          case T_MUL: join(a, b); break;
+          case T_DIV: join(a, b); join(b, b); break;
+          case T_POW: case T_ATAN2: join(d, d); break;
+          case T_ABS: break;
+          case T_POWC: if (q.c != 1.0 && q.c != 0.0) join(a, a); break;
+          default: join(a, a); break;   // every other unary function is curved
+        }
+      }
+    }
+  }
+  std::vector<char> pattern;
+  pattern.reserve(static_cast<size_t>(K) * (K + 1) / 2);
+  for (int j = 0; j < K; ++j)
+    for (int l = j; l < K; ++l) pattern.push_back(joined[static_cast<size_t>(j) * K + l]);
+  return pattern;
+}
+
 void Evaluator::build(const Problem& p) {
   const ExprPool& E = p.pool;
   var_memo_.assign(p.n, 0);
@@ -446,14 +505,18 @@ void Evaluator::build(const Problem& p) {
       for (int q = 0; q < T.nv; ++q) tjpos_[T.vstart + q] = pos_of[tvar_glob_[T.vstart + q]];
     }
   }
-  // Hessian structure: union of the dense lower-triangle blocks of the nonlinear terms.
+  // Hessian structure: union of the terms' structural patterns (lower triangle).
+  std::vector<std::vector<char>> patterns(terms_.size());
   std::vector<uint64_t> keys;
-  for (const Term& T : terms_) {
+  for (size_t k = 0; k < terms_.size(); ++k) {
+    const Term& T = terms_[k];
     if (!T.nonlinear) continue;
+    patterns[k] = hessian_pattern(T);
     const int* g = tvar_glob_.data() + T.vstart;
+    size_t q = 0;
     for (int j = 0; j < T.nv; ++j)
-      for (int l = j; l < T.nv; ++l)
-        keys.push_back((static_cast<uint64_t>(g[l]) << 32) | static_cast<uint32_t>(g[j]));
+      for (int l = j; l < T.nv; ++l, ++q)
+        if (patterns[k][q]) keys.push_back((static_cast<uint64_t>(g[l]) << 32) | static_cast<uint32_t>(g[j]));
   }
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
@@ -463,12 +526,18 @@ void Evaluator::build(const Problem& p) {
     hrow_[q] = static_cast<int>(keys[q] >> 32);
     hcol_[q] = static_cast<int>(keys[q] & 0xffffffffu);
   }
-  for (Term& T : terms_) {
+  for (size_t k = 0; k < terms_.size(); ++k) {
+    Term& T = terms_[k];
     if (!T.nonlinear) continue;
     T.hstart = static_cast<int>(hpos_.size());
     const int* g = tvar_glob_.data() + T.vstart;
+    size_t q = 0;
     for (int j = 0; j < T.nv; ++j)
-      for (int l = j; l < T.nv; ++l) {
+      for (int l = j; l < T.nv; ++l, ++q) {
+        if (!patterns[k][q]) {
+          hpos_.push_back(-1);
+          continue;
+        }
         uint64_t key = (static_cast<uint64_t>(g[l]) << 32) | static_cast<uint32_t>(g[j]);
         hpos_.push_back(static_cast<int>(std::lower_bound(keys.begin(), keys.end(), key) - keys.begin()));
       }
@@ -774,7 +843,8 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
         }
       }
       for (int j = 0; j < K; ++j)
-        for (int l = j; l < K; ++l) v[*hp++] += sv[static_cast<size_t>(slots[l]) * K + j];
+        for (int l = j; l < K; ++l, ++hp)
+          if (*hp >= 0) v[*hp] += sv[static_cast<size_t>(slots[l]) * K + j];
       continue;
     }
     for (int j = 0; j < T.nv; ++j) {
@@ -828,7 +898,8 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
           }
         }
       }
-      for (int l = j; l < T.nv; ++l) v[*hp++] += sa[slots[l]];
+      for (int l = j; l < T.nv; ++l, ++hp)
+        if (*hp >= 0) v[*hp] += sa[slots[l]];
     }
   }
 }

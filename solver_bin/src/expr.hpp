@@ -9,8 +9,9 @@
 // computes values and the local first and second partials of every node; a reverse sweep
 // gives the term's gradient; forward-over-reverse (one tangent sweep plus one second-order
 // adjoint sweep per variable of the term) gives the term's Hessian.  Terms are small in
-// practice (partially separable functions), so the Hessian of each is dense in its own
-// variables and the union of those blocks is the Hessian sparsity, computed once.
+// practice (partially separable functions); the Hessian sparsity is the union of the terms'
+// structural patterns (which pairs of a term's variables a second derivative can join), computed
+// once, so that (x + y) * z declares (x,z) and (y,z) but not (x,x), (y,y) or (x,y), as ASL does.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -70,7 +71,7 @@ class Evaluator {
     double w;        // coefficient of the term in its function
     int start, len;  // node range
     int vstart, nv;  // local variables: tvar_slot_/tvar_glob_ [vstart, vstart+nv), sorted by variable
-    int hstart;      // Hessian positions of the nv*(nv+1)/2 pairs, at hpos_[hstart...]
+    int hstart;      // Hessian positions of the nv*(nv+1)/2 pairs, at hpos_[hstart...] (-1: structural zero)
     bool nonlinear;  // false when the tape is affine (no Hessian contribution)
   };
   struct Func {      // one objective or constraint
@@ -79,6 +80,7 @@ class Evaluator {
   };
 
   void build(const Problem& p);
+  std::vector<char> hessian_pattern(const Term& t) const;
   void compile_term(const Problem& p, int fn, int root, double w);
   int emit(const TNode& t);
   int emit_op(int op, const int* s, int ns);

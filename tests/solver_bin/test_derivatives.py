@@ -78,3 +78,21 @@ def test_every_operator_values(driver, tmp_path):
             d = eval_at_x0(driver, nl)
             assert d["f"] == pytest.approx(f_ref, rel=1e-13)
             assert d["g"] == pytest.approx(g_ref, rel=1e-13)
+
+
+def test_hessian_leaves_out_structural_zeros(driver, tmp_path):
+    """(x0 + x1)·x2 joins x2 with x0 and with x1 only; x0/x1 adds (x1,x0) and (x1,x1); (0·x0 + x2)²
+    adds (x2,x2) alone; x1·x1·3 adds nothing new: 5 of the 6 lower-triangle entries, where a dense
+    block per term declares all 6. The derivative checker then confirms no entry is missing."""
+    spec = nlgen.NLSpec(
+        name="zeros", n=3, lb=[0.5] * 3, ub=[2.0] * 3, x0={0: 1.0, 1: 1.5, 2: 1.2},
+        cons=[nlgen.Row(nlgen.parse("o2 o0 v0 v1 v2"), lo=0.0),
+              nlgen.Row(nlgen.parse("o3 v0 v1"), hi=4.0),
+              nlgen.Row(nlgen.parse("o5 o0 o2 n0 v0 v2 n2"), hi=9.0),
+              nlgen.Row(nlgen.parse("o2 o2 v1 v1 n3"), hi=20.0)],
+        obj=nlgen.Row([], lin={0: 1.0, 1: 1.0, 2: 1.0}))
+    nl = tmp_path / "zeros.nl"
+    nlgen.write(spec, nl)
+    r = run(driver, nl, "max_iter=0", "sb=yes")
+    assert "Number of nonzeros in Lagrangian Hessian.............:        5" in r.stdout, r.stdout[-1500:]
+    check(driver, nl, tmp_path)
