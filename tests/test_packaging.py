@@ -33,7 +33,7 @@ def _source_copy(target: Path) -> Path:
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(REPO / name, target / name)
     for name in ("modelgen", "templates"):
-        shutil.copytree(REPO / name, target / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(REPO / name, target / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__", "*.so"))
     return target
 
 
