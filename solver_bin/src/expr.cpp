@@ -13,7 +13,8 @@ inline bool is_unary(uint8_t op) { return op >= Evaluator::T_SQR; }
 inline bool is_binary(uint8_t op) { return op >= Evaluator::T_MUL && op <= Evaluator::T_ATAN2; }
 }  // namespace
 
-Evaluator::Evaluator(const Problem& p, int objno) : n_(p.n), m_(p.m), objno_(objno) {
+Evaluator::Evaluator(const Problem& p, int objno, HessianPattern pattern)
+    : n_(p.n), m_(p.m), objno_(objno), pattern_(pattern) {
   if (objno_ >= p.nobj) objno_ = -1;
   build(p);
   x_.assign(n_, 0.0);
@@ -315,6 +316,7 @@ void Evaluator::compile_term(const Problem& p, int fn, int root, double w) {
 // no d2aa, abs and x^1 none at all; an affine node leaves out the operands it weighs by 0.
 std::vector<char> Evaluator::hessian_pattern(const Term& T) const {
   const int K = T.nv;
+  if (pattern_ == HessianPattern::term_blocks) return std::vector<char>(static_cast<size_t>(K) * (K + 1) / 2, 1);
   const size_t words = (static_cast<size_t>(K) + 63) / 64;
   std::vector<uint64_t> dep(static_cast<size_t>(T.len) * words, 0);
   std::vector<char> joined(static_cast<size_t>(K) * K, 0);

@@ -22,8 +22,13 @@ namespace nlsolve {
 
 class Evaluator {
  public:
+  // How the Hessian sparsity is declared: each term's structural pattern (as ASL), or the dense
+  // block of each term's variables (the entries the pattern leaves out are zero; ldlt, which
+  // chooses its pivot order once without pivoting, finds partners for zero diagonals among them).
+  enum class HessianPattern { structural, term_blocks };
+
   // objno: 0-based objective to use, or -1 for none (feasibility problem).
-  Evaluator(const Problem& p, int objno);
+  Evaluator(const Problem& p, int objno, HessianPattern pattern = HessianPattern::structural);
 
   int n() const { return n_; }
   int m() const { return m_; }
@@ -90,6 +95,7 @@ class Evaluator {
   void reverse(const Term& t, double seed, double* adj);
 
   int n_ = 0, m_ = 0, objno_ = -1;
+  HessianPattern pattern_ = HessianPattern::structural;
   std::vector<TNode> nodes_;
   std::vector<NV> nv_;
   std::vector<int32_t> aff_kid_;

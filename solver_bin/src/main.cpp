@@ -363,7 +363,9 @@ int main(int argc, char** argv) {
   };
   if (stop.requested()) return stop_here();
   t0 = steady_seconds();
-  Evaluator ev(P, used_objno);
+  // ldlt keeps the dense per-term blocks: without them its static order finds fewer partners for
+  // zero diagonals and Ipopt regularizes (Table I case 1: 120 iterations instead of 32)
+  Evaluator ev(P, used_objno, opt.ldlt ? Evaluator::HessianPattern::term_blocks : Evaluator::HessianPattern::structural);
   double t_setup = steady_seconds() - t0;
 
   if (eval_only) {

@@ -96,3 +96,6 @@ def test_hessian_leaves_out_structural_zeros(driver, tmp_path):
     r = run(driver, nl, "max_iter=0", "sb=yes")
     assert "Number of nonzeros in Lagrangian Hessian.............:        5" in r.stdout, r.stdout[-1500:]
     check(driver, nl, tmp_path)
+    # ldlt keeps each term's dense block (its static pivot order pairs zero diagonals within them)
+    r = run(driver, nl, "max_iter=0", "sb=yes", "linear_solver=ldlt")
+    assert "Number of nonzeros in Lagrangian Hessian.............:        6" in r.stdout, r.stdout[-1500:]
