@@ -190,6 +190,16 @@ _IPOPT_WITHOUT_EVALS = re.compile(r"^Total (?:CPU secs|seconds) in IPOPT \(w/o f
 _IPOPT_EVALS = re.compile(r"^Total (?:CPU secs|seconds) in NLP function evaluations\s*=\s*" + _NUMBER, re.M)
 
 
+_IPOPT_FACTORIZATION = re.compile(r"^\s*LinearSystemFactorization\.*:.*wall:\s*" + _NUMBER + r"\)", re.M)
+
+
+def log_factorization_seconds(log: str) -> float | None:
+    """Wall seconds in the KKT factorizations, from Ipopt's timing statistics
+    (``print_timing_statistics=yes``); None when the log has none."""
+    found = _IPOPT_FACTORIZATION.findall(log)
+    return float(found[-1]) if found else None
+
+
 def _log_iterations(log: str) -> int | None:
     for pattern in (_IPOPT_ITERATIONS, _IPOPT_TABLE_ROW, *_OTHER_ITERATIONS):
         found = pattern.findall(log)
