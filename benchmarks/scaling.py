@@ -6,9 +6,9 @@ in the default setting (avoidance in rounds, certified; evaluation points refine
                                  [--smoke]
 
 Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
-outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT factorizations' share of
-them (from Ipopt's timing statistics, ``print_timing_statistics=yes``), pipeline seconds (build + write +
-solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
+outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
+(factorizations and back-solves, from Ipopt's timing statistics, ``print_timing_statistics=yes``),
+pipeline seconds (build + write + solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
 pipeline, and the separation ratios on the straight segments and on the flown polynomials. Then the
 growth exponent of pipeline time against N per family (log-log slope over the solved cases). Last
 line: ``largest N solved and certified in under 60 s: <N>``. ``--smoke``: rings of 3 and 4,
@@ -78,9 +78,9 @@ def certified(result: dict) -> bool:
             and number(result.get("min_separation_ratio_poly")) >= 0.99)
 
 
-def factorization_share(result: dict) -> float:
-    """The KKT factorizations' share of the solver's time (Ipopt's timing statistics), nan without them."""
-    seconds, total = result.get("factorization_time_s"), result.get("solver_time_s")
+def kkt_share(result: dict) -> float:
+    """The KKT systems' share of the solver's time (Ipopt's timing statistics), nan without them."""
+    seconds, total = result.get("kkt_time_s"), result.get("solver_time_s")
     return seconds / total if seconds is not None and total else NAN
 
 
@@ -91,13 +91,13 @@ def row(label: str, result: dict) -> str:
             f"{len(result.get('rounds', [])):6d} {count(result.get('pairs_in_nlp')):>7} "
             f"{count(result.get('pairs_certified')):>9} {count(result.get('pairs_uncertified')):>7} "
             f"{result.get('iterations') or 0:6d} {number(result.get('solver_time_s')):8.2f} "
-            f"{100 * factorization_share(result):7.1f}% {pipeline:9.2f} "
+            f"{100 * kkt_share(result):7.1f}% {pipeline:9.2f} "
             f"{number(result.get('wall_time_s')):7.2f} {100 * read / pipeline if pipeline else NAN:6.1f}% "
             f"{number(result.get('min_separation_ratio')):9.6f} {number(result.get('min_separation_ratio_poly')):6.3f}")
 
 
 HEADER = (f"{'case':14} {'status':>15} {'vars':>7} {'cons':>7} {'rounds':>6} {'in NLP':>7} {'certified':>9} "
-          f"{'uncert':>7} {'iters':>6} {'Ipopt s':>8} {'factor':>8} {'pipeline':>9} {'wall s':>7} {'read':>7} "
+          f"{'uncert':>7} {'iters':>6} {'Ipopt s':>8} {'KKT':>8} {'pipeline':>9} {'wall s':>7} {'read':>7} "
           f"{'straight':>9} {'poly':>6}")
 
 

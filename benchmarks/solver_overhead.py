@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -66,13 +67,22 @@ def ours(nl: Path, repeat: int, workdir: Path) -> dict:
         local = workdir / nl.name
         if not local.exists():
             os.symlink(nl.resolve(), local)
-        r = subprocess.run([str(DRIVER), str(local), "-AMPL", "sb=yes", "print_level=0", "max_iter=3000",
+        r = subprocess.run([str(DRIVER), str(local), "-AMPL", "sb=yes", "max_iter=3000", "print_timing_statistics=yes",
                             f"--stats={stats}"], capture_output=True, text=True)
         if r.returncode != 0:
             raise RuntimeError(r.stderr)
         d = json.loads(stats.read_text())
+        d["hessian_nnz"] = int(HESSIAN_NNZ.search(r.stdout).group(1))
+        kkt, overall = (float(p.search(r.stdout).group(1)) for p in (KKT, OVERALL))
+        d["kkt_share"] = kkt / overall if overall else math.nan
+        d["per_call_ms"] = {part: 1e3 * d[f"t_{part}"] / max(1, d[f"n_{part}"]) for part in ("g", "jac", "hess")}
         best = _keep_best(best, d, d["t_read"] + d["t_setup"])
     return best
+
+
+HESSIAN_NNZ = re.compile(r"Number of nonzeros in Lagrangian Hessian\.*:\s*(\d+)")
+KKT = re.compile(r"StdAugSystemSolverMultiSolve\.*:.*wall:\s*([0-9.]+)\)")
+OVERALL = re.compile(r"OverallAlgorithm\.*:.*wall:\s*([0-9.]+)\)")
 
 
 def _keep_best(best: dict | None, run: dict, setup: float) -> dict:
@@ -83,6 +93,8 @@ def _keep_best(best: dict | None, run: dict, setup: float) -> dict:
         return run
     best["setup"] = min(best["setup"], run["setup"])
     best["per_iter"] = min(best["per_iter"], run["per_iter"])
+    if "per_call_ms" in run:
+        best["per_call_ms"] = {k: min(v, run["per_call_ms"][k]) for k, v in best["per_call_ms"].items()}
     return best
 
 
@@ -161,9 +173,10 @@ def main() -> int:
                   f"{'eval/iter ours':>14} {'CasADi':>10} {'speedup':>8} | {'iters':>9} | obj ours / CasADi")
         print(header)
         print("-" * len(header))
-        speedups = []
+        speedups, details = [], []
         for label, path in files:
             o = ours(path, args.repeat, work)
+            details.append((label, o))
             n = m = "?"
             ev = subprocess.run([str(DRIVER), str(path), "--eval-only"], capture_output=True, text=True)
             if ev.returncode == 0:
@@ -179,6 +192,13 @@ def main() -> int:
             print(f"{label:<28}{n:>7}{m:>7} | {o['setup']:>9.3f}s {c['setup']:>8.3f}s {c['setup'] / o['setup']:>6.1f}x | "
                   f"{o['per_iter'] * 1e3:>12.3f}ms {c['per_iter'] * 1e3:>8.3f}ms {sp:>7.1f}x | "
                   f"{o['iterations']:>4}/{c['iterations']:<4} | {o['objective']:.8g} / {c['objective']:.8g}")
+        print("# ours per file: Hessian nonzeros (as Ipopt prints them), evaluation per call (constraints, "
+              "Jacobian, Hessian; best of the repeats) and the KKT systems' share of Ipopt's time "
+              "(factorizations and back-solves)")
+        for label, o in details:
+            calls = o["per_call_ms"]
+            print(f"#   {label:<28} hessian nnz {o['hessian_nnz']:>8}  per call g {calls['g']:.3f} ms, "
+                  f"jac {calls['jac']:.3f} ms, hess {calls['hess']:.3f} ms  KKT {100 * o['kkt_share']:.1f}%")
         if not speedups:
             print("eval speedup vs CasADi (geometric mean): n/a")
             return 0

@@ -19,7 +19,7 @@ import numpy as np
 
 from modelgen.errors import ModelgenError, SolFormatError, SolMismatchError, SolverFailedError
 from modelgen.nl.evaluate import evaluate_objective
-from modelgen.runner import SolverRun, log_factorization_seconds, log_tail
+from modelgen.runner import SolverRun, log_kkt_seconds, log_tail
 from modelgen.sol import SolFile, read_sol
 
 LOWER_MULTIPLIERS, UPPER_MULTIPLIERS = "ipopt_zL_out", "ipopt_zU_out"
@@ -155,10 +155,10 @@ class Result:
         return _to_model_order(values, size, np.arange(size) if perm is None else perm, size)
 
     @property
-    def factorization_s(self) -> float | None:
-        """Seconds the solver spent factorizing its linear systems, when its log says (Ipopt with
-        ``print_timing_statistics=yes``)."""
-        return log_factorization_seconds(self.log)
+    def kkt_s(self) -> float | None:
+        """Seconds the solver spent in its KKT systems (factorizations and back-solves), when its log
+        says (Ipopt with ``print_timing_statistics=yes``)."""
+        return log_kkt_seconds(self.log)
 
     @property
     def lower_multipliers_flat(self) -> np.ndarray:
@@ -194,7 +194,7 @@ class Result:
             "iterations": self.iterations,
             "solve_time_s": _finite_or_none(self.times.get("solve")),
             "solver_time_s": _finite_or_none(self.solver_time_s),
-            "factorization_s": self.factorization_s,
+            "kkt_s": self.kkt_s,
             "times": {k: _finite_or_none(v) for k, v in self.times.items()},
             "timed_out": self.timed_out,
             "n_vars": self.sol.n_vars,

@@ -140,7 +140,7 @@ class ScenarioResult:
     refinement_note: str | None = None
     pairs_certified: int | None = None
     pairs_uncertified: int | None = None
-    factorization_time_s: float | None = None
+    kkt_time_s: float | None = None
 
     @property
     def objective(self) -> float | None:
@@ -176,7 +176,7 @@ class ScenarioResult:
             "objective_scaled": self.objective_scaled,
             "iterations": self.iterations,
             "solver_time_s": self.solver_time_s,
-            "factorization_time_s": self.factorization_time_s,
+            "kkt_time_s": self.kkt_time_s,
             "pipeline_time_s": self.pipeline_time_s,
             "wall_time_s": self.wall_time_s,
             "times": self.times,
@@ -256,7 +256,7 @@ class _Case:
         self.profile: SolverProfile | None = None
         self.round = self.passes = self.iterations = 0
         self.solver_time = 0.0
-        self.factorization: float | None = None   # summed over the solves whose logs report it
+        self.kkt_time: float | None = None   # summed over the solves whose logs report it
         self.history: list[dict[str, Any]] = []
         self.certification: rounds.Certification | None = None
         self.refinement_note: str | None = None
@@ -402,7 +402,7 @@ class _Case:
         self.history.append({"round": self.round, "pairs_in_nlp": prob.n_pair_intervals,
                              "eval_points": int(sum(v.ne for v in prob.vehicles)), "status": self.result.status.word,
                              "iterations": self.result.iterations, "solver_time_s": self.result.solver_time_s,
-                             "factorization_s": self.result.factorization_s})
+                             "kkt_s": self.result.kkt_s})
         self.report("solve", f"round {self.round}: {_solve_line(self.result)}", self.result.times["solve"])
         if self.result.status.word == "limit":
             self.limit = {"seconds": self.options.time_limit, "stage": "solve", "message": self.result.message}
@@ -423,8 +423,8 @@ class _Case:
         self.add_time("solve", result.times["solve"])
         self.iterations += result.iterations or 0
         self.solver_time += result.solver_time_s or 0.0
-        if result.factorization_s is not None:
-            self.factorization = (self.factorization or 0.0) + result.factorization_s
+        if result.kkt_s is not None:
+            self.kkt_time = (self.kkt_time or 0.0) + result.kkt_s
         return result
 
     def pairs_to_add(self, prob: problem.Problem, trajs: list[Trajectory]) -> np.ndarray:
@@ -529,7 +529,7 @@ class _Case:
             refinement_note=self.refinement_note,
             pairs_certified=None if cert is None else cert.proved + cert.certified,
             pairs_uncertified=None if cert is None else cert.n_uncertified,
-            factorization_time_s=self.factorization if res else None)
+            kkt_time_s=self.kkt_time if res else None)
         if self.temporary:
             shutil.rmtree(self.out, ignore_errors=True)
             outcome.files = {}

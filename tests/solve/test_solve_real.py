@@ -265,13 +265,13 @@ def test_scaling_factor_suffixes_with_user_scaling(driver, tmp_path, maximize):
     assert not np.allclose(scaled_x.x_flat, plain.x_flat, rtol=1e-6)
 
 
-def test_factorization_time_from_ipopts_timing_statistics(driver, tmp_path):
-    """With print_timing_statistics=yes the result carries the factorizations' wall seconds, part of
-    the solver's time; without it, None."""
+def test_kkt_time_from_ipopts_timing_statistics(driver, tmp_path):
+    """With print_timing_statistics=yes the result carries the wall seconds in the KKT systems, part
+    of the solver's time; without it, None."""
     m = hs071()
     timed = solve(m, solver=driver, run_dir=tmp_path / "timed", stream=False,
                   options={"print_timing_statistics": "yes"})
-    assert timed.factorization_s is not None and 0 <= timed.factorization_s <= timed.solver_time_s + 0.01
-    assert "LinearSystemFactorization" in timed.log
+    assert timed.kkt_s is not None and 0 <= timed.kkt_s <= timed.solver_time_s + 0.01
+    assert "StdAugSystemSolverMultiSolve" in timed.log
     plain = solve(m, solver=driver, run_dir=tmp_path / "plain", stream=False)
-    assert plain.factorization_s is None and plain.summary()["factorization_s"] is None
+    assert plain.kkt_s is None and plain.summary()["kkt_s"] is None
