@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,7 +92,28 @@ def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | No
     }
 
 
-class _Text:
+class _Entries(ABC):
+    """``J``/``G`` segments, shared by both back ends: long runs of rows with the same entry count
+    (a family's rows usually are) go to ``_uniform_entries`` as one record per row, the other rows
+    to ``_general_entries``."""
+
+    def entries(self, key: str, entries: Entries, first: int = 0) -> None:
+        for rows, width in _row_runs(entries):
+            if width:
+                self._uniform_entries(key, entries, rows, width, first)
+            else:
+                self._general_entries(key, entries, rows, first)
+
+    @abstractmethod
+    def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
+        """Rows ``rows``, each with ``width`` entries."""
+
+    @abstractmethod
+    def _general_entries(self, key: str, entries: Entries, rows: np.ndarray, first: int) -> None:
+        """Rows ``rows``, of any lengths."""
+
+
+class _Text(_Entries):
     """Text back end: one token a line, optional ``#`` comments, formatted as byte blocks."""
 
     def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None,
@@ -181,16 +203,6 @@ class _Text:
         self.write_lines([f"k{len(counts)}"])
         self.out.write(tb.join([tb.int_block(counts), tb.const_block("\n", len(counts))], len(counts)))
 
-    def entries(self, key: str, entries: Entries, first: int = 0) -> None:
-        """``J``/``G`` segments. Long runs of rows with the same entry count (a family's rows
-        usually are) are written as uniform records, one per row; the other rows are written in
-        bounded chunks by the general path."""
-        for rows, width in _row_runs(entries):
-            if width:
-                self._uniform_entries(key, entries, rows, width, first)
-            else:
-                self._general_entries(key, entries, rows, first)
-
     def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
         for at in range(0, len(rows), CHUNK):
             part = rows[at:at + CHUNK]
@@ -221,7 +233,7 @@ class _Text:
                                     tb.const_block("\n", nnz)], nnz))
 
 
-class _Binary:
+class _Binary(_Entries):
     """Binary back end: one-character keys, 32-bit little-endian ints, 64-bit doubles."""
 
     def __init__(self, out: BinaryIO, var_rank: np.ndarray):
@@ -285,15 +297,6 @@ class _Binary:
 
     def column_counts(self, counts: np.ndarray) -> None:
         self.out.write(b"k" + np.int32(len(counts)).tobytes() + counts.astype("<i4").tobytes())
-
-    def entries(self, key: str, entries: Entries, first: int = 0) -> None:
-        """``J``/``G`` segments: runs of rows with the same entry count as fixed-width records
-        (key, row, count, then count (column, value) pairs), the other rows by byte offsets."""
-        for rows, width in _row_runs(entries):
-            if width:
-                self._uniform_entries(key, entries, rows, width, first)
-            else:
-                self._general_entries(key, entries, rows, first)
 
     def _uniform_entries(self, key: str, entries: Entries, rows: np.ndarray, width: int, first: int) -> None:
         span = slice(int(entries.indptr[rows[0]]), int(entries.indptr[rows[-1] + 1]))
