@@ -190,62 +190,26 @@ def _is_const(node: Expr, value: float | None = None) -> bool:
 
 
 def apply(op: str, *operands: ArrayLike) -> Expr:
-    """Build ``op(operands)``, folding constants, gathering the constant factors of a product into one,
-    and the identities x+0, x*1, x/1, x**1, x*0."""
+    """Build ``op(operands)``, folding constants and the identities x+0, x*1, x/1, x**1, x*0."""
     args = tuple(as_expr(a) for a in operands)
     shape = np.broadcast_shapes(*(a.shape for a in args))
     if all(isinstance(a, Const) for a in args):
         fn = UNARY_FUNCTIONS[op] if len(args) == 1 else BINARY_FUNCTIONS[op]
         with np.errstate(all="ignore"):
             return Const(fn(*(a.value for a in args)))
-    if op == "mul":
-        return _product(*args, shape)
-    if op == "neg":
-        scale, rest = _scaled(args[0])
-        if scale is not None:
-            return _product(Const(-scale.value), rest, shape)
     if len(args) == 2:
         left, right = args
-        if op == "add" and _is_const(left, 0.0):
+        if op == "add" and _is_const(left, 0.0) or op in ("mul",) and _is_const(left, 1.0):
             return right
-        if op in ("add", "sub") and _is_const(right, 0.0) or op in ("div", "pow") and _is_const(right, 1.0):
+        if op in ("add", "sub") and _is_const(right, 0.0) or op in ("mul", "div", "pow") and _is_const(right, 1.0):
             return left
+        if op == "mul" and (_is_const(left, 0.0) or _is_const(right, 0.0)):
+            return Const(np.zeros(shape))
         if op == "sub" and _is_const(left, 0.0):
             return apply("neg", right)
     if op == "neg" and isinstance(args[0], Apply) and args[0].op == "neg":
         return args[0].args[0]
     return Apply(op, args)
-
-
-def _scaled(node: Expr) -> tuple[Const | None, Expr]:
-    """``(c, e)`` when ``node`` is the product ``c·e`` of a constant and an expression, else ``(None, node)``."""
-    if isinstance(node, Apply) and node.op == "mul":
-        first, second = node.args
-        if isinstance(first, Const):
-            return first, second
-        if isinstance(second, Const):
-            return second, first
-    return None, node
-
-
-def _product(left: Expr, right: Expr, shape: tuple[int, ...]) -> Expr:
-    """``left·right`` with its constants gathered into one leading factor: (0.025·T)·(x·10) is
-    0.25·(T·x), so the .nl carries one constant per product and the solver one scaling."""
-    if isinstance(right, Const) and not isinstance(left, Const):
-        left, right = right, left
-    if isinstance(left, Const):
-        scale, rest = _scaled(right)
-        value = left.value if scale is None else left.value * scale.value
-        if value.ndim == 0 and float(value) == 0.0:
-            return Const(np.zeros(shape))
-        if value.ndim == 0 and float(value) == 1.0 and rest.shape == shape:
-            return rest
-        return Apply("mul", (Const(value), rest))
-    (scale_l, rest_l), (scale_r, rest_r) = _scaled(left), _scaled(right)
-    if scale_l is None and scale_r is None:
-        return Apply("mul", (left, right))
-    value = (1.0 if scale_l is None else scale_l.value) * (1.0 if scale_r is None else scale_r.value)
-    return _product(Const(value), Apply("mul", (rest_l, rest_r)), shape)
 
 
 def _pad_key(key: Any, extra: int) -> Any:
