@@ -16,14 +16,4 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ modelgen/nl/_textfo
   .venv/bin/python -m pip install -q -e ".[test,plots,bench]"
   touch "$stamp"
 fi
-missing=()
-for p in chromium chromium-driver; do
-  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  sudo=""
-  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
-  echo "setup: installing ${missing[*]}"
-  $sudo apt-get update -qq
-  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
-fi
+bash solver_bin/apt-missing.sh setup chromium chromium-driver

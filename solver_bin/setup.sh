@@ -8,17 +8,7 @@ cd "$(dirname "$0")"
 
 pkgs=(coinor-libipopt-dev libsuitesparse-dev libmetis-dev liblapack-dev libblas-dev g++ make)
 if [ "${1:-}" = "--with-clang" ]; then pkgs+=(clang libclang-rt-14-dev); fi
-missing=()
-for p in "${pkgs[@]}"; do
-  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  sudo=""
-  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
-  echo "solver_bin/setup: installing ${missing[*]}"
-  $sudo apt-get update -qq
-  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
-fi
+bash apt-missing.sh solver_bin/setup "${pkgs[@]}"
 
 if make -q all >/dev/null 2>&1; then
   echo "solver_bin/setup: bin/ipopt is up to date"

@@ -121,7 +121,7 @@ char* write_int(char* out, int64_t v) {
 // coefficients (collocation weights, time fractions), so most numbers are found here.
 class RealWriter {
  public:
-  char* write(char* out, char* end, double v) {
+  char* write(char* out, double v) {
     // integral values below 2^53 in magnitude are their digits (-0.0 keeps its sign below)
     if (v == static_cast<double>(static_cast<int64_t>(v)) && std::fabs(v) < 9007199254740992.0 &&
         !(v == 0 && std::signbit(v)))
@@ -134,7 +134,6 @@ class RealWriter {
       e.len = static_cast<uint8_t>(std::to_chars(e.text, e.text + kRealChars, v).ptr - e.text);
     }
     std::memcpy(out, e.text, e.len);
-    (void)end;
     return out + e.len;
   }
 
@@ -149,7 +148,7 @@ class RealWriter {
 };
 
 // Writes record after record, field after field; returns the end of the text.
-char* write_records(const std::vector<Field>& fields, Py_ssize_t n, char* out, char* end) {
+char* write_records(const std::vector<Field>& fields, Py_ssize_t n, char* out) {
   RealWriter reals;
   for (Py_ssize_t r = 0; r < n; ++r) {
     for (const Field& f : fields) {
@@ -169,7 +168,7 @@ char* write_records(const std::vector<Field>& fields, Py_ssize_t n, char* out, c
           out = write_int(out, static_cast<const int64_t*>(f.data.buf)[r]);
           break;
         case 'f':
-          out = reals.write(out, end, static_cast<const double*>(f.data.buf)[r]);
+          out = reals.write(out, static_cast<const double*>(f.data.buf)[r]);
           break;
         case 's': {
           const char* s = static_cast<const char*>(f.data.buf) + r * f.width;
@@ -199,7 +198,7 @@ PyObject* join(PyObject*, PyObject* args) {
   char* begin = PyBytes_AS_STRING(text);
   char* stop = nullptr;
   Py_BEGIN_ALLOW_THREADS
-  stop = write_records(fields.items, n, begin, begin + bound);
+  stop = write_records(fields.items, n, begin);
   Py_END_ALLOW_THREADS
   if (_PyBytes_Resize(&text, stop - begin) != 0) return nullptr;
   return text;
