@@ -21,7 +21,7 @@ import tempfile
 import termios
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -266,8 +266,12 @@ def run_solver(nl_path: str | os.PathLike, solver: str | os.PathLike | None = No
     sol_path = sol_path_for(nl_path)
     before = _fingerprint(sol_path)
     command = [str(solver_path), str(_stub(nl_path)), "-AMPL", *option_args(options)]
+    bundled = _same_file(solver_path, BUNDLED_SOLVER)
+    if bundled:
+        command.append(f"--die-with-parent={os.getpid()}")
     start = time.perf_counter()
-    returncode, lines, timed_out = _run_streaming(command, folder, timeout, log, stop_grace)
+    returncode, lines, timed_out = _run_streaming(command, folder, timeout, log, stop_grace,
+                                                  None if bundled else _die_with_parent)
     wall = time.perf_counter() - start
     text = "\n".join(lines) + ("\n" if lines else "")
     iterations, seconds = parse_log(text)
@@ -309,12 +313,16 @@ def _open_terminal() -> tuple[int, int]:
 
 
 def _run_streaming(command: list[str], cwd: Path, timeout: float | None, log: TextIO | None,
-                   stop_grace: float) -> tuple[int, list[str], bool]:
-    """Run ``command`` in its own process group, echo its output line by line, stop it at ``timeout``."""
+                   stop_grace: float, preexec: Callable[[], None] | None) -> tuple[int, list[str], bool]:
+    """Run ``command`` in its own process group, echo its output line by line, stop it at ``timeout``.
+
+    ``preexec`` runs in the child before the exec; without one, Python starts the child with
+    ``vfork``, which does not copy this process's page tables (38 ms from 200 MB, against 3 ms).
+    """
     read_fd, write_fd = _open_terminal()
     try:
         process = subprocess.Popen(command, cwd=cwd, stdin=subprocess.DEVNULL, stdout=write_fd,
-                                   stderr=write_fd, start_new_session=True, preexec_fn=_die_with_parent)
+                                   stderr=write_fd, start_new_session=True, preexec_fn=preexec)
     except OSError as exc:
         os.close(read_fd)
         raise SolverFailedError(f"cannot start solver {command[0]}: {exc.strerror or exc}") from exc

@@ -27,6 +27,8 @@ SCRIPTS = [
     ("table1.py", r"Table I speedup vs paper \(geometric mean\): \d+\.\dx", (), True),
     ("peers.py", r"build\+write Pyomo/modelgen \(geometric mean\): \d+\.\dx", ("casadi", "pyomo"), True),
     ("robustness.py", r"best initialisation: (straight|potential), 3/3 solved and separated", (), True),
+    ("evaluation.py", r"Table I case 1 per call, ours / baseline: constraints \d+\.\d\dx, Jacobian \d+\.\d\dx, "
+                      r"Hessian \d+\.\d\dx", (), True),
     ("scaling.py", r"largest N solved and certified in under 60 s: (\d+|none)", (), True),
 ]
 

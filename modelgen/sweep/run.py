@@ -32,6 +32,8 @@ EVENT_TOPIC = "modelgen-sweep"
 HARD_MARGIN_S = 10.0  # past the case's limit and the solver's grace, the client gives up on a case
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 POLL_S = 0.1
+QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+         "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s"}
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,10 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
 
     The LocalCluster has ``workers`` processes (default: the cores) of one thread and one BLAS
     thread each, under nannies that replace a worker that dies; its scheduler retries the case of a
-    dead worker ``retries`` times (``distributed.scheduler.allowed-failures``).
+    dead worker ``retries`` times (``distributed.scheduler.allowed-failures``). A case is one call
+    of about a second, so the cluster's own upkeep is slowed to match (``QUIET``): workers do not
+    sample their stacks, and the event-loop tick and memory and system monitors run once a second
+    or less, which took a tenth of a second of CPU per case from the solves.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -148,7 +153,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
         with client:
             yield client
         return
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries, **QUIET}):
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=logging.ERROR, env=BLAS_ENV)
     with cluster, Client(cluster) as client:

@@ -297,6 +297,7 @@ void Evaluator::compile_term(const Problem& p, int fn, int root, double w) {
     nodes_[term_start_ + term_vars_[q].second].b = static_cast<int32_t>(q);   // direction of a T_VAR
   }
   t.hstart = 0;
+  t.product = -1;
   t.nonlinear = false;
   for (int i = term_start_; i < term_start_ + len; ++i) {
     uint8_t op = nodes_[i].op;
@@ -543,6 +544,7 @@ void Evaluator::build(const Problem& p) {
         uint64_t key = (static_cast<uint64_t>(g[l]) << 32) | static_cast<uint32_t>(g[j]);
         hpos_.push_back(static_cast<int>(std::lower_bound(keys.begin(), keys.end(), key) - keys.begin()));
       }
+    find_product(T);
   }
   nv_.assign(nodes_.size(), NV{0, 0, 0, 0, 0, 0});
   gadj_.assign(nodes_.size(), 0.0);
@@ -553,6 +555,79 @@ void Evaluator::build(const Problem& p) {
   dv_memo_tag_.clear(); dv_memo_tag_.shrink_to_fit();
 }
 
+// Recognises a term whose root multiplies two affine forms of its variables (or squares one),
+// and keeps the forms and the constant Hessian coefficients; the term then skips its tape.
+void Evaluator::find_product(Term& T) {
+  const TNode* nd = nodes_.data() + T.start;
+  const TNode& root = nd[T.len - 1];
+  if (root.op != T_MUL && root.op != T_SQR) return;
+  const size_t K = static_cast<size_t>(T.nv);
+  if (K * T.len > kVecLimit) return;
+  // Affine form of every node of degree <= 1: a row of K coefficients and a constant.
+  std::vector<double> coef(K * T.len, 0.0), c0(T.len, 0.0);
+  std::vector<char> affine(T.len, 0);
+  for (int i = 0; i < T.len - 1; ++i) {
+    const TNode& q = nd[i];
+    double* row = coef.data() + K * i;
+    if (q.op == T_VAR) {
+      row[q.b] = 1.0;
+      affine[i] = 1;
+    } else if (q.op == T_CONST) {
+      c0[i] = q.c;
+      affine[i] = 1;
+    } else if (q.op == T_AFF) {
+      const int32_t* k = aff_kid_.data() + q.a;
+      const double* w = aff_w_.data() + q.a;
+      affine[i] = 1;
+      c0[i] = q.c;
+      for (int j = 0; j < q.b && affine[i]; ++j) {
+        affine[i] = affine[k[j]];
+        c0[i] += w[j] * c0[k[j]];
+        const double* kid = coef.data() + K * k[j];
+        for (size_t v = 0; v < K; ++v) row[v] += w[j] * kid[v];
+      }
+    }
+  }
+  const int ka = root.a, kb = root.op == T_MUL ? root.b : root.a;
+  if (!affine[ka] || !affine[kb]) return;
+  const double* a = coef.data() + K * ka;
+  const double* b = coef.data() + K * kb;
+  // The constant Hessian w (a b' + b a'), on the term's pattern (which holds every nonzero of it).
+  std::vector<int> hp;
+  std::vector<double> hc;
+  size_t pair = 0;
+  for (size_t j = 0; j < K; ++j)
+    for (size_t l = j; l < K; ++l, ++pair) {
+      const double h = T.w * (a[j] * b[l] + a[l] * b[j]);
+      if (h == 0.0) continue;
+      const int at = hpos_[T.hstart + pair];
+      if (at < 0) return;
+      hp.push_back(at);
+      hc.push_back(h);
+    }
+  Product P{};
+  auto keep = [&](const double* row, int& start, int& count) {
+    start = static_cast<int>(pvar_.size());
+    for (size_t v = 0; v < K; ++v) {
+      if (row[v] == 0.0) continue;
+      pvar_.push_back(tvar_glob_[T.vstart + v]);
+      pjpos_.push_back(T.fn < 0 ? -1 : tjpos_[T.vstart + v]);
+      pw_.push_back(row[v]);
+    }
+    count = static_cast<int>(pvar_.size()) - start;
+  };
+  keep(a, P.a0, P.na);
+  keep(b, P.b0, P.nb);
+  P.ca = c0[ka];
+  P.cb = c0[kb];
+  P.h0 = static_cast<int>(hcpos_.size());
+  P.nh = static_cast<int>(hp.size());
+  hcpos_.insert(hcpos_.end(), hp.begin(), hp.end());
+  hcoef_.insert(hcoef_.end(), hc.begin(), hc.end());
+  T.product = static_cast<int>(products_.size());
+  products_.push_back(P);
+}
+
 // ------------------------------------------------------------------ sweeps
 
 void Evaluator::set_x(const double* x) {
@@ -560,11 +635,23 @@ void Evaluator::set_x(const double* x) {
   ++xver_;
 }
 
-// Values and local partials of every node of a term.
+// Values and local partials of every node of a term; a product term only its root's value and
+// the values of its two forms (kept as the root's partials).
 void Evaluator::forward(const Term& t) {
   const TNode* nd = nodes_.data() + t.start;
   NV* r = nv_.data() + t.start;
   const double* x = x_.data();
+  if (t.product >= 0) {
+    const Product& P = products_[t.product];
+    double va = P.ca, vb = P.cb;
+    for (int k = P.a0; k < P.a0 + P.na; ++k) va += pw_[k] * x[pvar_[k]];
+    for (int k = P.b0; k < P.b0 + P.nb; ++k) vb += pw_[k] * x[pvar_[k]];
+    NV& o = r[t.len - 1];
+    o.v = va * vb;
+    o.d1a = vb;
+    o.d1b = va;
+    return;
+  }
   for (int i = 0; i < t.len; ++i) {
     const TNode& q = nd[i];
     NV& o = r[i];
@@ -719,12 +806,26 @@ void Evaluator::reverse(const Term& t, double seed, double* adj) {
   }
 }
 
+// The gradient of a product term, w (vb a + va b), added at out[pos[k]] for its coefficients k
+// (pos: the forms' variables for the objective, their Jacobian positions for a constraint).
+void Evaluator::product_gradient(const Term& t, const int* pos, double* out) const {
+  const Product& P = products_[t.product];
+  const NV& o = nv_[t.start + t.len - 1];
+  const double wa = t.w * o.d1a, wb = t.w * o.d1b;
+  for (int k = P.a0; k < P.a0 + P.na; ++k) out[pos[k]] += wa * pw_[k];
+  for (int k = P.b0; k < P.b0 + P.nb; ++k) out[pos[k]] += wb * pw_[k];
+}
+
 void Evaluator::obj_grad(double* g) {
   for (int j = 0; j < n_; ++j) g[j] = obj_lin_[j];
   if (objno_ < 0) return;
   ensure_obj();
   for (int t = obj_.t0; t < obj_.t1; ++t) {
     const Term& T = terms_[t];
+    if (T.product >= 0) {
+      product_gradient(T, pvar_.data(), g);
+      continue;
+    }
     double* adj = gadj_.data() + T.start;   // kept: the Hessian at this point reuses them
     reverse(T, T.w, adj);
     for (int q = 0; q < T.nv; ++q) g[tvar_glob_[T.vstart + q]] += adj[tvar_slot_[T.vstart + q]];
@@ -738,6 +839,10 @@ void Evaluator::jac_values(double* v) {
   for (int i = 0; i < m_; ++i)
     for (int t = cons_[i].t0; t < cons_[i].t1; ++t) {
       const Term& T = terms_[t];
+      if (T.product >= 0) {
+        product_gradient(T, pjpos_.data(), v);
+        continue;
+      }
       double* adj = gadj_.data() + T.start;
       reverse(T, T.w, adj);
       for (int q = 0; q < T.nv; ++q) v[tjpos_[T.vstart + q]] += adj[tvar_slot_[T.vstart + q]];
@@ -758,6 +863,11 @@ void Evaluator::hess_values(double obj_factor, const double* lambda, double* v) 
     // Jacobian at this point (seeded with the coefficient) times the multiplier, else a new sweep.
     const double lam = T.fn < 0 ? obj_factor : lambda[T.fn];
     if (lam == 0.0) continue;
+    if (T.product >= 0) {
+      const Product& P = products_[T.product];
+      for (int h = P.h0; h < P.h0 + P.nh; ++h) v[hcpos_[h]] += lam * hcoef_[h];
+      continue;
+    }
     const double* A;
     if ((T.fn < 0 ? obj_adj_ver_ : con_adj_ver_) == xver_) {
       A = gadj_.data() + T.start;

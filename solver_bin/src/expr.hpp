@@ -12,6 +12,11 @@
 // practice (partially separable functions); the Hessian sparsity is the union of the terms'
 // structural patterns (which pairs of a term's variables a second derivative can join), computed
 // once, so that (x + y) * z declares (x,z) and (y,z) but not (x,x), (y,y) or (x,y), as ASL does.
+//
+// A term that is the product of two affine forms, (ca + a.x) * (cb + b.x), or the square of one,
+// is the commonest term of a collocation model (a duration times a state, a dual times an
+// interpolated state).  It skips the tape: its value and gradient come from the two forms, and
+// its Hessian a b' + b a' is constant, so the Hessian adds lambda times coefficients kept once.
 #pragma once
 #include <cstdint>
 #include <vector>
@@ -52,6 +57,7 @@ class Evaluator {
 
   size_t tape_nodes() const { return nodes_.size(); }
   size_t n_terms() const { return terms_.size(); }
+  size_t n_product_terms() const { return products_.size(); }
 
   enum Op : uint8_t {
     T_VAR, T_CONST, T_AFF,
@@ -78,6 +84,12 @@ class Evaluator {
     int vstart, nv;  // local variables: tvar_slot_/tvar_glob_ [vstart, vstart+nv), sorted by variable
     int hstart;      // Hessian positions of the nv*(nv+1)/2 pairs, at hpos_[hstart...] (-1: structural zero)
     bool nonlinear;  // false when the tape is affine (no Hessian contribution)
+    int product;     // >= 0: index in products_ (the term skips its tape), else -1
+  };
+  struct Product {   // (ca + sum pw_[a0..] x[pvar_[a0..]]) * (cb + sum over [b0, b0+nb)), as w * va * vb
+    int a0, na, b0, nb;
+    double ca, cb;
+    int h0, nh;      // constant Hessian: lambda * hcoef_[h0..] added at hpos of hcpos_[h0..]
   };
   struct Func {      // one objective or constraint
     double c0 = 0;
@@ -90,6 +102,8 @@ class Evaluator {
   int emit(const TNode& t);
   int emit_op(int op, const int* s, int ns);
   void forward(const Term& t);
+  void find_product(Term& t);
+  void product_gradient(const Term& t, const int* pos, double* out) const;
   void ensure_obj();
   void ensure_cons();
   void reverse(const Term& t, double seed, double* adj);
@@ -104,6 +118,11 @@ class Evaluator {
   std::vector<int> tvar_slot_, tvar_glob_;
   std::vector<int> tjpos_;     // per local var of a constraint term: Jacobian position
   std::vector<int> hpos_;
+  std::vector<Product> products_;
+  std::vector<int> pvar_, pjpos_;   // per coefficient of a product's form: variable, Jacobian position
+  std::vector<double> pw_;
+  std::vector<int> hcpos_;
+  std::vector<double> hcoef_;
   Func obj_;
   std::vector<Func> cons_;
   std::vector<double> obj_lin_;   // dense objective linear coefficients

@@ -3,6 +3,8 @@
 // Developer flags (not AMPL conventions, used by the tests and the benchmark):
 //   --eval-only     print {"n","m","f","g"} at the file's starting point as JSON and exit
 //   --stats=FILE    after the solve, write timings (read, set-up, evaluations, iterations) as JSON
+//   --die-with-parent=PID   the kernel kills the driver when the process PID that started it ends
+//                   (modelgen's runner: the same guarantee as a pre-exec hook, without the slow fork)
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include "IpIpoptApplication.hpp"
@@ -193,7 +196,8 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
      << ", \"n_g\": " << st.n_g << ", \"n_grad\": " << st.n_grad << ", \"n_jac\": " << st.n_jac
      << ", \"n_hess\": " << st.n_hess << ", \"nnz_jac\": " << ev.jac_row().size()
      << ", \"nnz_hess\": " << ev.hess_row().size() << ", \"tape_nodes\": " << ev.tape_nodes()
-     << ", \"terms\": " << ev.n_terms() << ", \"solve_result_num\": " << code << ", \"objective\": ";
+     << ", \"terms\": " << ev.n_terms() << ", \"product_terms\": " << ev.n_product_terms()
+     << ", \"solve_result_num\": " << code << ", \"objective\": ";
   json_num(os, objective);
   LdltStats ls = ldlt_stats();
   if (ls.factorizations > 0)
@@ -268,6 +272,18 @@ int main(int argc, char** argv) {
       eval_only = true;
     } else if (a.rfind("--stats=", 0) == 0) {
       stats_path = a.substr(8);
+    } else if (a.rfind("--die-with-parent=", 0) == 0) {
+      char* end = nullptr;
+      const long parent = std::strtol(a.c_str() + 18, &end, 10);
+      if (end == a.c_str() + 18 || *end != '\0' || parent <= 0) {
+        std::fprintf(stderr, "ipopt: --die-with-parent needs a process id, not '%s'\n", a.c_str() + 18);
+        return 1;
+      }
+      // Asked after the exec, so the parent may be gone already: then we were adopted, and stop.
+      if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != static_cast<pid_t>(parent)) {
+        std::fprintf(stderr, "ipopt: parent process %ld is gone; not solving\n", parent);
+        return 1;
+      }
     } else if (a == "-=") {
       Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
       list_options(*app, stdout);

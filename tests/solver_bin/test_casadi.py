@@ -11,6 +11,8 @@ import subprocess
 import numpy as np
 import pytest
 
+import modelgen as mg
+from modelgen.trajectory import initial, problem, scenario
 from sb_common import CORPUS, FIXTURES, SOLVER_DIR, solve, strip_comments
 from problems import PROBLEMS
 
@@ -42,15 +44,13 @@ def casadi_solve(path, tmp_path):
     return float(r["f"]), np.array(r["x"]).ravel(), s.stats()["success"]
 
 
-@pytest.mark.parametrize("entry", AD_FILES, ids=[f"{e['dir']}/{e['name']}".replace("./", "") for e in AD_FILES])
-def test_derivatives_match_casadi_ad(driver, tmp_path, entry):
-    path = CORPUS / entry["dir"] / entry["name"]
+def assert_derivatives_match_casadi(path, tmp_path, sense=1.0):
+    """The driver's gradient, Jacobian and Lagrangian Hessian at x0 (``nlcheck --derivs``) equal CasADi's AD."""
     ours = json.loads(subprocess.run([str(SOLVER_DIR / "bin" / "nlcheck"), "--derivs", str(path)],
                                      capture_output=True, text=True, check=True, timeout=120).stdout)
     nl, x = load_casadi(path, tmp_path)
     n = x.shape[0]
-    sense = -1.0 if entry["objective_sense"] == "maximize" else 1.0   # CasADi negates maximisation
-    f = sense * nl.f
+    f = sense * nl.f   # CasADi negates maximisation
     g = casadi.vertcat(*nl.g) if nl.g else casadi.MX(0, 1)
     lag = f + casadi.sum1(g) if nl.g else f
     fun = casadi.Function("d", [x], [casadi.gradient(f, x), casadi.jacobian(g, x), casadi.hessian(lag, x)[0]])
@@ -76,6 +76,25 @@ def test_derivatives_match_casadi_ad(driver, tmp_path, entry):
         assert i >= j, "Hessian entries must be in the lower triangle"
         H[i, j] = np.nan if v is None else v
     assert close(H, np.tril(hes)), "Hessian"
+
+
+@pytest.mark.parametrize("entry", AD_FILES, ids=[f"{e['dir']}/{e['name']}".replace("./", "") for e in AD_FILES])
+def test_derivatives_match_casadi_ad(driver, tmp_path, entry):
+    sense = -1.0 if entry["objective_sense"] == "maximize" else 1.0
+    assert_derivatives_match_casadi(CORPUS / entry["dir"] / entry["name"], tmp_path, sense)
+
+
+@pytest.mark.parametrize("name", ["table1_case1", "fig3_obstacles"])
+def test_derivatives_match_casadi_ad_on_trajectory_files(driver, tmp_path, name):
+    """Collocation files are mostly products of affine forms, which skip the tape (``product_terms``)."""
+    sc = scenario.load(name)
+    prob = problem.build(sc)
+    problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in sc.vehicles])
+    path = tmp_path / f"{name}.nl"
+    mg.write_nl(prob.model, path)
+    counts, _ = solve(driver, path, tmp_path, "max_iter=0")
+    assert counts["product_terms"] > counts["terms"] / 2, counts
+    assert_derivatives_match_casadi(path, tmp_path)
 
 
 @pytest.mark.parametrize("fmt", ["text", "binary"])

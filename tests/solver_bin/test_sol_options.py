@@ -115,6 +115,21 @@ def test_stub_without_suffix_and_o_flag(driver, tmp_path):
     assert read_sol(tmp_path / "other.sol").solve_result_num == 0
 
 
+def test_die_with_parent_solves_only_for_its_parent(driver, tmp_path):
+    """``--die-with-parent=PID``: with the real parent the run is normal; with another process, or no
+    process id, the driver refuses before solving and writes no .sol."""
+    import os
+    shutil.copyfile(FIXTURES / "hs071.nl", tmp_path / "p.nl")
+    # run() starts the driver from this process, so this process is its parent
+    assert run(driver, tmp_path / "p", "-AMPL", *QUIET, f"--die-with-parent={os.getpid()}").returncode == 0
+    assert read_sol(tmp_path / "p.sol").solve_result_num == 0
+    (tmp_path / "p.sol").unlink()
+    for bad, message in (("1", "parent process 1 is gone"), ("x", "needs a process id")):
+        r = run(driver, tmp_path / "p", "-AMPL", *QUIET, f"--die-with-parent={bad}")
+        assert r.returncode == 1 and message in r.stderr, r.stderr
+        assert not (tmp_path / "p.sol").exists()
+
+
 def test_version_and_usage(driver):
     r = run(driver, "-v")
     assert r.returncode == 0 and "3.11.9" in r.stdout

@@ -114,8 +114,10 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_a_signal_to_modelgen_solve_leaves_no_solver_behind(tmp_path, sig):
+    """SIGTERM and SIGINT stop the solver on the way out; SIGKILL leaves that to the kernel, which the
+    bundled driver asked (``--die-with-parent``) to kill it with its parent."""
     path = tmp_path / "ring.json"
     path.write_text(json.dumps(generators.ring(12)))
     command = [sys.executable, "-m", "modelgen", "solve", str(path), "--out", str(tmp_path / "out"), "--no-plots"]
