@@ -3,7 +3,7 @@ in the default setting (avoidance in rounds, certified; evaluation points refine
 
     python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100] [--seed 0]
                                  [--timeout 300] [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
-                                 [--smoke]
+                                 [--option KEY=VALUE ...] [--smoke]
 
 Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
 outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
@@ -23,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from modelgen.errors import ModelgenError
+from modelgen.runner import parse_options
 from modelgen.scenarios.generators import build
 from modelgen.trajectory import SolveOptions, solve_scenario
 from modelgen.trajectory.scenario import AVOIDANCE_MODES, EVAL_STATES, Scenario
@@ -43,6 +44,8 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--paper", action="store_true", help="the paper's setting (all pairs, no refinement)")
     parser.add_argument("--avoidance", choices=AVOIDANCE_MODES, help="override the avoidance mode")
     parser.add_argument("--eval-states", choices=EVAL_STATES, help="override the evaluation-point states")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="a solver option for every case, e.g. linear_solver=mumps")
     parser.add_argument("--smoke", action="store_true", help="two small cases per family: the smallest useful run")
     known, _ = parser.parse_known_args()
     if known.smoke:
@@ -55,7 +58,8 @@ def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
     if args.eval_states:
         scenario = replace(scenario, discretisation=replace(scenario.discretisation, eval_states=args.eval_states))
     options = SolveOptions(time_limit=args.timeout, plots=False, comments=False, paper=args.paper,
-                           avoidance=args.avoidance, solver_options={"print_timing_statistics": "yes"})
+                           avoidance=args.avoidance,
+                           solver_options={"print_timing_statistics": "yes", **parse_options(args.option)})
     try:
         return solve_scenario(scenario, options).to_json()
     except ModelgenError as exc:
@@ -130,7 +134,7 @@ def family(title: str, label: str, sizes: list[int], make: Callable[[int], Scena
 def main() -> None:
     args = parse_arguments()
     setting = "the paper's setting" if args.paper else f"avoidance {args.avoidance or 'as the scenario says'}"
-    print(f"each case limited to {args.timeout:g} s; {setting}")
+    print(f"each case limited to {args.timeout:g} s; {setting}" + "".join(f"; {o}" for o in args.option))
     results = (family("rings swapping sides (7 evaluation points)", "ring", args.rings,
                       lambda n: build("ring", n=n), args)
                + family(f"crossing traffic, seed {args.seed} (7 evaluation points)", "crossing", args.crossing,

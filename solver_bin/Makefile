@@ -6,7 +6,7 @@ CXX      ?= g++
 OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
-LDLIBS   ?= -lipopt -lamd -lmetis
+LDLIBS   ?= -lipopt -lamd -lldl -lmetis
 
 CORE = src/nl_reader.cpp src/expr.cpp
 DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
@@ -24,7 +24,7 @@ bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 
 bin/ldltcheck: build/ldlt.o build/ldltcheck.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lmetis
+	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

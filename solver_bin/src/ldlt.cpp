@@ -6,6 +6,9 @@
 
 #include <metis.h>
 #include <suitesparse/amd.h>
+extern "C" {
+#include <suitesparse/ldl.h>
+}
 
 namespace nlsolve {
 
@@ -304,26 +307,17 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
 }
 
 // Elimination tree of P A P^T (P from perm) and the entries of each column of L below the
-// diagonal (Davis' LDL symbolic phase, on the adjacency); returns their total.
+// diagonal: SuiteSparse LDL's symbolic phase on the adjacency of A + A^T; returns their total.
 long SparseLDLT::elimination_tree(const std::vector<int>& perm, std::vector<int>& parent,
                                   std::vector<int>& lnz) const {
   const int n = n_;
-  std::vector<int> iperm(n), flag(n);
-  for (int k = 0; k < n; ++k) iperm[perm[k]] = k;
+  std::vector<int> p(perm), pinv(n), lp(n + 1), flag(n);
+  for (int k = 0; k < n; ++k) pinv[perm[k]] = k;
   parent.assign(n, -1);
   lnz.assign(n, 0);
-  long total = 0;
-  for (int k = 0; k < n; ++k) {
-    flag[k] = k;
-    for (int q = adj_p_[perm[k]]; q < adj_p_[perm[k] + 1]; ++q)
-      for (int i = iperm[adj_i_[q]]; i < k && flag[i] != k; i = parent[i]) {
-        if (parent[i] == -1) parent[i] = k;
-        ++lnz[i];
-        flag[i] = k;
-        ++total;
-      }
-  }
-  return total;
+  ldl_symbolic(n, const_cast<int*>(adj_p_.data()), const_cast<int*>(adj_i_.data()), lp.data(), parent.data(),
+               lnz.data(), flag.data(), p.data(), pinv.data());
+  return lp[n];
 }
 
 // Upper triangle of P A P^T with the slot of every pattern entry, the elimination tree and
@@ -356,10 +350,12 @@ void SparseLDLT::symbolic() {
     cp_[j + 1] = static_cast<int>(ci_.size());
   }
   cx_.assign(ci_.size(), 0.0);
-  std::vector<int> lnz;
-  elimination_tree(perm_, parent_, lnz);
+  parent_.assign(n, -1);
+  lnz_.assign(n, 0);
+  flag_.assign(n, 0);
+  pattern_.assign(n, 0);
   lp_.assign(n + 1, 0);
-  for (int k = 0; k < n; ++k) lp_[k + 1] = lp_[k] + lnz[k];
+  ldl_symbolic(n, cp_.data(), ci_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(), nullptr, nullptr);
   li_.assign(lp_[n], 0);
   lx_.assign(lp_[n], 0.0);
   d_.assign(n, 0.0);
@@ -389,52 +385,26 @@ void SparseLDLT::equilibrate() {
   }
 }
 
-// Davis' up-looking LDL^T numeric phase; stops at the first zero (or non-finite) pivot.
+// SuiteSparse LDL's up-looking numeric phase on S P A P^T S; the first zero or non-finite pivot
+// (LDL stops at an exact zero; a non-finite one spreads to the pivots after it) makes it singular.
 SparseLDLT::Status SparseLDLT::numeric(const double* val, int& bad_node) {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
   std::fill(cx_.begin(), cx_.end(), 0.0);
   for (int k = 0; k < nz; ++k) cx_[slot_[k]] += val[k];
   equilibrate();
-  std::vector<double>& y = work_;
-  std::vector<int> flag(n), lnz(n, 0), pattern(n);
+  int k = ldl_numeric(n, cp_.data(), ci_.data(), cx_.data(), lp_.data(), parent_.data(), lnz_.data(), li_.data(),
+                      lx_.data(), d_.data(), work_.data(), pattern_.data(), flag_.data(), nullptr, nullptr);
+  for (int j = 0; j < k; ++j)
+    if (!std::isfinite(d_[j])) k = j;
   negatives_ = 0;
-  for (int k = 0; k < n; ++k) {
-    y[k] = 0.0;
-    int top = n;
-    flag[k] = k;
-    for (int p = cp_[k]; p < cp_[k + 1]; ++p) {
-      int i = ci_[p];
-      y[i] += cx_[p];
-      int len = 0;
-      for (; flag[i] != k; i = parent_[i]) {
-        pattern[len++] = i;
-        flag[i] = k;
-      }
-      while (len > 0) pattern[--top] = pattern[--len];
-    }
-    double dk = y[k];
-    y[k] = 0.0;
-    for (; top < n; ++top) {
-      int i = pattern[top];
-      double yi = y[i];
-      y[i] = 0.0;
-      int p2 = lp_[i] + lnz[i];
-      for (int p = lp_[i]; p < p2; ++p) y[li_[p]] -= lx_[p] * yi;
-      double lki = yi / d_[i];
-      dk -= lki * yi;
-      li_[p2] = k;
-      lx_[p2] = lki;
-      ++lnz[i];
-    }
-    if (!(std::fabs(dk) > 0.0) || !std::isfinite(dk)) {
-      bad_node = perm_[k];
-      rank_ = k;
-      return Status::singular;
-    }
-    d_[k] = dk;
-    if (dk < 0) ++negatives_;
+  if (k < n) {
+    std::fill(work_.begin(), work_.end(), 0.0);
+    bad_node = perm_[k];
+    rank_ = k;
+    return Status::singular;
   }
+  for (int j = 0; j < n; ++j) negatives_ += d_[j] < 0;
   rank_ = n;
   return Status::ok;
 }
@@ -472,18 +442,13 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
 void SparseLDLT::solve(double* b) const {
   const int n = n_;
   std::vector<double>& x = solve_work_;
+  int* lp = const_cast<int*>(lp_.data());
+  int* li = const_cast<int*>(li_.data());
+  double* lx = const_cast<double*>(lx_.data());
   for (int k = 0; k < n; ++k) x[k] = b[perm_[k]] * scale_[k];
-  for (int j = 0; j < n; ++j) {
-    double xj = x[j];
-    if (xj != 0.0)
-      for (int p = lp_[j]; p < lp_[j + 1]; ++p) x[li_[p]] -= lx_[p] * xj;
-  }
-  for (int j = 0; j < n; ++j) x[j] /= d_[j];
-  for (int j = n - 1; j >= 0; --j) {
-    double xj = x[j];
-    for (int p = lp_[j]; p < lp_[j + 1]; ++p) xj -= lx_[p] * x[li_[p]];
-    x[j] = xj;
-  }
+  ldl_lsolve(n, x.data(), lp, li, lx);
+  ldl_dsolve(n, x.data(), const_cast<double*>(d_.data()));
+  ldl_ltsolve(n, x.data(), lp, li, lx);
   for (int k = 0; k < n; ++k) b[perm_[k]] = x[k] * scale_[k];
 }
 

@@ -12,8 +12,8 @@
 //     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
 //     a METIS order that left nodes without a partner is chosen again when a later matrix has
 //     fewer zero diagonals (a warm start's first matrix, see factor() in ldlt.cpp);
-//   - the factorization is the up-looking sparse LDL^T with 1x1 pivots in that static
-//     order (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005);
+//   - the factorization is SuiteSparse LDL (libldl): the up-looking sparse LDL^T with 1x1
+//     pivots in that static order (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005);
 //   - the inertia is the sign count of D (Sylvester's law of inertia);
 //   - the matrix is equilibrated first (one pass of symmetric Ruiz scaling);
 //   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
@@ -65,6 +65,7 @@ class SparseLDLT {
   std::vector<int> perm_;                 // new index k holds old node perm_[k]
   std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
   std::vector<int> parent_, lp_;          // elimination tree, column pointers of L
+  std::vector<int> lnz_, flag_, pattern_; // LDL's per-column counts and scratch
   std::vector<int> li_;                   // row indices of L
   std::vector<double> lx_, d_;            // values of L, diagonal D
   std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
