@@ -62,20 +62,20 @@ def test_a_hanging_solver_is_stopped_at_the_limit_and_the_case_recorded_as_limit
     assert len(pids) == 2 and not any(alive(pid) for pid in pids)
 
 
-def _worker_settings() -> dict:
-    import os
-
-    import dask
-    keys = ("distributed.worker.profile.enabled", "distributed.admin.tick.interval",
-            "distributed.worker.memory.monitor-interval", "distributed.admin.system-monitor.interval")
-    return {"config": {key: dask.config.get(key) for key in keys}, "blas": os.environ.get("OPENBLAS_NUM_THREADS")}
-
 
 def test_the_sweeps_own_cluster_has_quiet_workers_with_one_blas_thread():
     from modelgen.sweep.run import QUIET, connect
 
+    def worker_settings() -> dict:
+        """Run in each worker; nested, so that it travels by value, not as an import of this module."""
+        import os
+
+        import dask
+        return {"config": {key: dask.config.get(key) for key in QUIET},
+                "blas": os.environ.get("OPENBLAS_NUM_THREADS")}
+
     with connect(workers=2) as client:
-        settings = client.run(_worker_settings)
+        settings = client.run(worker_settings)
     assert len(settings) == 2
     for worker in settings.values():
         assert worker == {"config": QUIET, "blas": "1"}
