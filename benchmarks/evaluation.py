@@ -58,7 +58,9 @@ def build_baseline(commit: str, folder: Path) -> Path:
                              check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
     print(f"building the driver of {commit} ...", flush=True)
-    subprocess.run(["make", "-j2", "bin/ipopt"], cwd=folder / "solver_bin", check=True, capture_output=True)
+    build = subprocess.run(["make", "-j2", "bin/ipopt"], cwd=folder / "solver_bin", capture_output=True, text=True)
+    if build.returncode != 0:
+        sys.exit(f"the driver of {commit} did not build:\n{build.stderr[-2000:]}")
     return folder / "solver_bin" / "bin" / "ipopt"
 
 
@@ -99,10 +101,16 @@ def main() -> None:
     args = parse_arguments()
     with tempfile.TemporaryDirectory(prefix="modelgen-evaluation-") as scratch:
         work = Path(scratch)
-        baseline = DRIVER if args.smoke and not (args.baseline_commit or args.baseline_driver) else (
-            build_baseline(args.baseline_commit, work) if args.baseline_commit else args.baseline_driver.resolve())
-        if not os.access(DRIVER, os.X_OK) or not os.access(baseline, os.X_OK):
-            sys.exit(f"{DRIVER} or {baseline} is not built: run `bash solver_bin/setup.sh`")
+        if not os.access(DRIVER, os.X_OK):
+            sys.exit(f"{DRIVER} is not built: run `bash solver_bin/setup.sh`")
+        if args.baseline_commit:
+            baseline = build_baseline(args.baseline_commit, work)
+        elif args.baseline_driver:
+            baseline = args.baseline_driver.resolve()
+        else:   # --smoke: our driver against itself
+            baseline = DRIVER
+        if not os.access(baseline, os.X_OK):
+            sys.exit(f"{baseline} is not an executable driver")
         files = [(table1_file(name, work), ["linear_solver=ldlt"]) for name in args.cases]
         files += [(CORPUS / name, []) for name in args.files if (CORPUS / name).exists()]
         drivers = {"ours": DRIVER, "baseline": baseline}

@@ -74,7 +74,7 @@ def report(summary: SweepSummary, count: int) -> str:
     return "\n".join(lines)
 
 
-def throughput(args: argparse.Namespace, root: Path) -> dict[int, SweepSummary]:
+def throughput(args: argparse.Namespace, root: Path) -> None:
     """Cases per second on each worker count, over the same encounters, in alternating blocks."""
     ran, elapsed, summaries = dict.fromkeys(WORKERS, 0), dict.fromkeys(WORKERS, 0.0), {}
     blocks = max(1, min(args.blocks, args.throughput))
@@ -95,7 +95,6 @@ def throughput(args: argparse.Namespace, root: Path) -> dict[int, SweepSummary]:
     outcomes = [{c["identity"]: c["status"] for c in summaries[w].cases} for w in WORKERS]
     differ = sum(outcomes[0][key] != outcomes[1].get(key) for key in outcomes[0])
     print(f"cases whose status differs between 1 and 2 workers: {differ}")
-    return summaries
 
 
 def main() -> None:

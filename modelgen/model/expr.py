@@ -199,7 +199,7 @@ def apply(op: str, *operands: ArrayLike) -> Expr:
             return Const(fn(*(a.value for a in args)))
     if len(args) == 2:
         left, right = args
-        if op == "add" and _is_const(left, 0.0) or op in ("mul",) and _is_const(left, 1.0):
+        if op == "add" and _is_const(left, 0.0) or op == "mul" and _is_const(left, 1.0):
             return right
         if op in ("add", "sub") and _is_const(right, 0.0) or op in ("mul", "div", "pow") and _is_const(right, 1.0):
             return left

@@ -399,7 +399,6 @@ SparseLDLT::Status SparseLDLT::numeric(const double* val, int& bad_node) {
     if (!std::isfinite(d_[j])) k = j;
   negatives_ = 0;
   if (k < n) {
-    std::fill(work_.begin(), work_.end(), 0.0);
     bad_node = perm_[k];
     rank_ = k;
     return Status::singular;

@@ -78,7 +78,7 @@ class SparseLDLT {
   int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
   Ordering ordering_ = Ordering::amd;
   Ordering chosen_ = Ordering::amd;
-  std::vector<double> work_;              // dense scratch of the factorization (kept zero)
+  std::vector<double> work_;              // LDL's dense scratch Y of the factorization
   mutable std::vector<double> solve_work_;  // dense scratch of solve()
 };
 

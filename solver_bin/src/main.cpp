@@ -261,7 +261,7 @@ int main(int argc, char** argv) {
     std::string a = argv[i];
     if (a == "-v" || a == "--version") {
       std::printf("Ipopt %s (%s; Debian libipopt; linear solvers: mumps, the default, and ldlt, the "
-                  "driver's own sparse LDL^T)\n", IPOPT_VERSION, kDriver);
+                  "driver's sparse LDL^T on SuiteSparse LDL)\n", IPOPT_VERSION, kDriver);
       return 0;
     } else if (a == "-AMPL") {
       ampl = true;
