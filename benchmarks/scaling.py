@@ -3,7 +3,7 @@ in the default setting (avoidance in rounds, certified; evaluation points refine
 
     python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100] [--seed 0]
                                  [--timeout 300] [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
-                                 [--option KEY=VALUE ...] [--smoke]
+                                 [--option KEY=VALUE ...] [--out DIR] [--smoke]
 
 Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
 outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +48,8 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--eval-states", choices=EVAL_STATES, help="override the evaluation-point states")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="a solver option for every case, e.g. linear_solver=mumps")
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="keep each case's files, results.json and solver log in DIR/<scenario name>")
     parser.add_argument("--smoke", action="store_true", help="two small cases per family: the smallest useful run")
     known, _ = parser.parse_known_args()
     if known.smoke:
@@ -57,13 +61,17 @@ def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
     """The case's ``results.json`` content; an error that stops the case is a result with status ``error``."""
     if args.eval_states:
         scenario = replace(scenario, discretisation=replace(scenario.discretisation, eval_states=args.eval_states))
-    options = SolveOptions(time_limit=args.timeout, plots=False, comments=False, paper=args.paper,
-                           avoidance=args.avoidance,
-                           solver_options={"print_timing_statistics": "yes", **parse_options(args.option)})
-    try:
-        return solve_scenario(scenario, options).to_json()
-    except ModelgenError as exc:
-        return {"status": "error", "message": str(exc)}
+    folder = args.out / scenario.name if args.out else None
+    if folder:
+        folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "solver.log", "w") if folder else nullcontext() as log:
+        options = SolveOptions(time_limit=args.timeout, plots=False, comments=False, paper=args.paper,
+                               avoidance=args.avoidance, out_dir=folder, log=log,
+                               solver_options={"print_timing_statistics": "yes", **parse_options(args.option)})
+        try:
+            return solve_scenario(scenario, options).to_json()
+        except ModelgenError as exc:
+            return {"status": "error", "message": str(exc)}
 
 
 def number(value: float | None) -> float:

@@ -190,14 +190,15 @@ _IPOPT_WITHOUT_EVALS = re.compile(r"^Total (?:CPU secs|seconds) in IPOPT \(w/o f
 _IPOPT_EVALS = re.compile(r"^Total (?:CPU secs|seconds) in NLP function evaluations\s*=\s*" + _NUMBER, re.M)
 
 
-_IPOPT_KKT = re.compile(r"^\s*StdAugSystemSolverMultiSolve\.*:.*wall:\s*" + _NUMBER + r"\)", re.M)
+_IPOPT_KKT = re.compile(r"^\s*StdAugSystemSolverMultiSolve\.*:\s*" + _NUMBER, re.M)
 
 
 def log_kkt_seconds(log: str) -> float | None:
-    """Wall seconds in the KKT systems (factorizations and back-solves), from Ipopt's timing
-    statistics (``print_timing_statistics=yes``); None when the log has none. Ipopt 3.11 books
-    MUMPS's numerical factorization under the solve, not under LinearSystemFactorization, so the
-    whole linear-system time is the measure that means the same for every linear solver."""
+    """CPU seconds in the KKT systems (factorizations and back-solves), from Ipopt's timing
+    statistics (``print_timing_statistics=yes``); None when the log has none. CPU seconds, like
+    the solver's own total, so that the share is the same clock over the same clock. Ipopt 3.11
+    books MUMPS's numerical factorization under the solve, not under LinearSystemFactorization, so
+    the whole linear-system time is the measure that means the same for every linear solver."""
     found = _IPOPT_KKT.findall(log)
     return float(found[-1]) if found else None
 

@@ -101,12 +101,14 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
     """The previous round's primal point for the next round's NLP, in the new model's flat order.
 
     Every variable starts from the trajectories (duals of new interval pairs from a separating
-    direction); variables of the same name and shape, and the pair duals of interval pairs in both
-    NLPs, keep their solved values.
+    direction); variables of the same name and shape keep their solved values, and so does the
+    pair dual of every interval pair of the old NLP, in each of its pieces when a refinement split
+    its intervals (whose numbers then shift: interval ``k`` of the refined grid is another piece of
+    time than interval ``k`` of the old one).
     """
     problem.initialise(new, trajs)
     x = np.empty(new.model.n_vars)
-    rows_old, rows_new = _shared_rows(old.pairs, new.pairs)
+    rows_old, rows_new = _shared_rows(old.pairs, in_old_intervals(new.pairs, old.eval_s, new.eval_s))
     for name, var in new.model.variables.items():
         x[var.start:var.start + var.size] = var.init.reshape(-1)
         before = old.model.variables.get(name)
@@ -117,6 +119,26 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
         elif before.shape == var.shape:
             x[var.start:var.start + var.size] = result.x_flat[before.start:before.start + before.size]
     return np.where(np.isfinite(x), x, 0.0)
+
+
+def in_old_intervals(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.ndarray]) -> np.ndarray:
+    """Interval pairs of a refined grid named by the old intervals they lie in (the inverse of :func:`remap_pairs`)."""
+    if not len(pairs):
+        return pairs
+    parents = []
+    for old, new in zip(old_s, new_s):
+        parent = np.empty(len(new) - 1, dtype=np.int64)
+        for k, pieces in enumerate(refine.interval_map(old, new)):
+            parent[pieces] = k
+        parents.append(parent)
+    width = max(len(p) for p in parents)
+    table = np.zeros((len(parents), width), dtype=np.int64)
+    for v, parent in enumerate(parents):
+        table[v, :len(parent)] = parent
+    named = pairs.copy()
+    for side in (0, 1):
+        named[:, 2 + side] = table[pairs[:, side], pairs[:, 2 + side]]
+    return named
 
 
 def _shared_rows(old_pairs: np.ndarray, new_pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

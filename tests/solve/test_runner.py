@@ -65,6 +65,19 @@ def test_good_run_streams_the_log_passes_options_and_parses_ipopt_figures(tmp_pa
     np.testing.assert_array_equal(sol.primals, [1.0, 2.0])
 
 
+def test_the_kkt_time_is_read_on_the_solvers_own_clock():
+    """The CPU column of Ipopt's timing statistics, as its total is: with MUMPS the wall time of
+    the KKT systems exceeded the CPU total (crossing traffic of 50: 744.9 s against 713.1 s)."""
+    log = textwrap.dedent("""\
+        OverallAlgorithm....................:    713.090 (sys:     53.561 wall:    787.808)
+         StdAugSystemSolverMultiSolve.......:    672.142 (sys:     53.063 wall:    744.949)
+        Total CPU secs in IPOPT (w/o function evaluations)   =    689.927
+        Total CPU secs in NLP function evaluations           =     23.163
+    """)
+    assert runner.log_kkt_seconds(log) == pytest.approx(672.142)
+    assert runner.log_kkt_seconds(log) <= parse_log(log)[1]
+
+
 class _TimedLog(io.StringIO):
     def __init__(self):
         super().__init__()

@@ -266,7 +266,7 @@ def test_scaling_factor_suffixes_with_user_scaling(driver, tmp_path, maximize):
 
 
 def test_kkt_time_from_ipopts_timing_statistics(driver, tmp_path):
-    """With print_timing_statistics=yes the result carries the wall seconds in the KKT systems, part
+    """With print_timing_statistics=yes the result carries the CPU seconds in the KKT systems, part
     of the solver's time; without it, None."""
     m = hs071()
     timed = solve(m, solver=driver, run_dir=tmp_path / "timed", stream=False,
