@@ -63,17 +63,25 @@ class SolverProfile:
 # (Table I: 32, 32, 57 iterations cold, 8, 6, 5 warm).
 _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_start_bound_push": "1e-10",
                      "warm_start_mult_bound_push": "1e-10"}
+# Avoidance in rounds: the adaptive barrier update converges where the monotone one stalls on
+# large encounters with explicit evaluation states (a ring of 8: 3000 iterations without a
+# solution, 119 + 22 with it). The refined rounds of large encounters end in a tail where the
+# barrier parameter is at its floor, the iterates are feasible to 1e-12 and the objective moves in
+# the eighth digit while the dual infeasibility stays at 1e-6 to 3e-5 (a ring of 20: 3000
+# iterations in its second round; crossing traffic of 100: 696 in its fifth), with MUMPS as with
+# ldlt. So a round stops at Ipopt's acceptable level, reached for 10 iterations in a row: scaled
+# error 1e-4, constraint violation and complementarity 1e-6. The separation is certified on the
+# result anyway (straight segments, certificates and the polynomials), not taken from the solver.
+_ROUNDS = {"mu_strategy": "adaptive", "acceptable_tol": "1e-4", "acceptable_iter": "10",
+           "acceptable_constr_viol_tol": "1e-6", "acceptable_compl_inf_tol": "1e-6"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
-    # KKT systems MUMPS spends most of its time in per-call overhead. In rounds, the adaptive barrier
-    # update converges where the monotone one stalls on large encounters with explicit evaluation
-    # states (a ring of 8: 3000 iterations without a solution, 119 + 22 with it); where it ends in a
-    # too small search direction (a ring of 4), the monotone one finishes the job.
+    # KKT systems MUMPS spends most of its time in per-call overhead. Where a round ends in a too
+    # small search direction (a ring of 4), the monotone barrier update finishes the job.
     "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
-                             {"mu_strategy": "adaptive"}, {"mu_strategy": "monotone"}),
+                             _ROUNDS, {"mu_strategy": "monotone"}),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
-    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, {"mu_strategy": "adaptive"},
-                           {"mu_strategy": "monotone"}),
+    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, _ROUNDS, {"mu_strategy": "monotone"}),
     # Any other AMPL solver: nothing is added to the user's options.
     "generic": SolverProfile("generic"),
 }

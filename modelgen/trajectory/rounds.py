@@ -102,13 +102,19 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
 
     Every variable starts from the trajectories (duals of new interval pairs from a separating
     direction); variables of the same name and shape keep their solved values, and so does the
-    pair dual of every interval pair of the old NLP, in each of its pieces when a refinement split
-    its intervals (whose numbers then shift: interval ``k`` of the refined grid is another piece of
-    time than interval ``k`` of the old one).
+    pair dual of every interval pair of the old NLP whose two intervals a refinement left whole.
+    Their numbers may shift (interval ``k`` of the refined grid is another piece of time than
+    interval ``k`` of the old one), so pairs are matched by the old intervals they lie in. A piece
+    of a split interval has other corners than the whole, so its dual starts afresh from the
+    trajectories: the whole's dual started a random encounter's refined NLP where Ipopt's
+    restoration phase failed (seed 88).
     """
     problem.initialise(new, trajs)
     x = np.empty(new.model.n_vars)
-    rows_old, rows_new = _shared_rows(old.pairs, in_old_intervals(new.pairs, old.eval_s, new.eval_s))
+    named = in_old_intervals(new.pairs, old.eval_s, new.eval_s)
+    whole = np.flatnonzero((named[:, 2:] >= 0).all(axis=1))
+    rows_old, rows_new = _shared_rows(old.pairs, named[whole])
+    rows_new = whole[rows_new]
     for name, var in new.model.variables.items():
         x[var.start:var.start + var.size] = var.init.reshape(-1)
         before = old.model.variables.get(name)
@@ -122,14 +128,14 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
 
 
 def in_old_intervals(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.ndarray]) -> np.ndarray:
-    """Interval pairs of a refined grid named by the old intervals they lie in (the inverse of :func:`remap_pairs`)."""
+    """Interval pairs of a refined grid named by the old intervals they lie in; -1 for a piece of a split one."""
     if not len(pairs):
         return pairs
     parents = []
     for old, new in zip(old_s, new_s):
         parent = np.empty(len(new) - 1, dtype=np.int64)
         for k, pieces in enumerate(refine.interval_map(old, new)):
-            parent[pieces] = k
+            parent[pieces] = k if len(pieces) == 1 else -1
         parents.append(parent)
     width = max(len(p) for p in parents)
     table = np.zeros((len(parents), width), dtype=np.int64)

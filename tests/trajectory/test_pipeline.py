@@ -35,6 +35,7 @@ def test_stages_are_reported_once_each_in_order_and_the_result_matches_results_j
     assert written == json.loads(json.dumps(outcome.to_json()))
     assert written["finishing_times"] == pytest.approx(outcome.finishing_times)
     assert written["solver_options"]["linear_solver"] == "ldlt"   # the bundled profile's trajectory default
+    assert "acceptable_tol" not in written["solver_options"]      # the rounds' acceptable stop: rounds only
     assert abs(outcome.finishing_times["a1"] - 19.0) < 0.25 and abs(outcome.finishing_times["a2"] - 11.0) < 0.25
 
 
@@ -154,6 +155,8 @@ def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
     assert rounds[-1]["pairs_in_nlp"] > 0
     assert outcome.status == "solved" and outcome.pairs_uncertified == 0
     assert outcome.checks["separation"]["min_ratio"] >= 1 - 1e-6
+    used = outcome.to_json()["solver_options"]
+    assert used["mu_strategy"] == "adaptive" and used["acceptable_tol"] == "1e-4"   # the rounds' defaults
 
 
 def test_certification_flags_the_pairs_an_unconstrained_answer_violates():
