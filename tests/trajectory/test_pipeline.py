@@ -121,7 +121,8 @@ def test_a_signal_to_modelgen_solve_leaves_no_solver_behind(tmp_path, sig):
     bundled driver asked (``--die-with-parent``) to kill it with its parent."""
     path = tmp_path / "ring.json"
     path.write_text(json.dumps(generators.ring(12)))
-    command = [sys.executable, "-m", "modelgen", "solve", str(path), "--out", str(tmp_path / "out"), "--no-plots"]
+    command = [sys.executable, "-m", "modelgen", "solve", str(path), "--out", str(tmp_path / "out"), "--no-plots",
+               "--paper"]   # one long solve (about 10 s): rounds of a second each could all end before the signal
     process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     solver = None
     deadline = time.time() + 60
