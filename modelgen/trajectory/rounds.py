@@ -131,16 +131,11 @@ def in_old_intervals(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.
     """Interval pairs of a refined grid named by the old intervals they lie in; -1 for a piece of a split one."""
     if not len(pairs):
         return pairs
-    parents = []
-    for old, new in zip(old_s, new_s):
-        parent = np.empty(len(new) - 1, dtype=np.int64)
+    table = np.full((len(new_s), max(len(s) for s in new_s) - 1), -1, dtype=np.int64)   # vehicle × new interval
+    for v, (old, new) in enumerate(zip(old_s, new_s)):
         for k, pieces in enumerate(refine.interval_map(old, new)):
-            parent[pieces] = k if len(pieces) == 1 else -1
-        parents.append(parent)
-    width = max(len(p) for p in parents)
-    table = np.zeros((len(parents), width), dtype=np.int64)
-    for v, parent in enumerate(parents):
-        table[v, :len(parent)] = parent
+            if len(pieces) == 1:
+                table[v, pieces[0]] = k
     named = pairs.copy()
     for side in (0, 1):
         named[:, 2 + side] = table[pairs[:, side], pairs[:, 2 + side]]

@@ -62,7 +62,6 @@ def test_a_hanging_solver_is_stopped_at_the_limit_and_the_case_recorded_as_limit
     assert len(pids) == 2 and not any(alive(pid) for pid in pids)
 
 
-
 def test_the_sweeps_own_cluster_has_quiet_workers_with_one_blas_thread():
     from modelgen.sweep.run import QUIET, connect
 
