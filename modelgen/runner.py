@@ -46,7 +46,9 @@ class SolverProfile:
     ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win),
     and ``rounds_options`` further defaults when their avoidance is solved in rounds;
     ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
-    without a solution (status ``failure`` or ``infeasible``).
+    without a solution (status ``failure`` or ``infeasible``); ``rounds_warm_options`` are defaults
+    for a round that starts from the previous round's primal-dual point (they win over the other
+    defaults, the scenario's and the user's options win over them).
     """
 
     name: str
@@ -56,6 +58,7 @@ class SolverProfile:
     trajectory_options: Mapping[str, str] = field(default_factory=dict)
     rounds_options: Mapping[str, str] = field(default_factory=dict)
     retry_options: Mapping[str, str] = field(default_factory=dict)
+    rounds_warm_options: Mapping[str, str] = field(default_factory=dict)
 
 
 # Start at the given point and multipliers with a barrier parameter below the default tolerance and
@@ -74,14 +77,20 @@ _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_s
 # result anyway (straight segments, certificates and the polynomials), not taken from the solver.
 _ROUNDS = {"mu_strategy": "adaptive", "acceptable_tol": "1e-4", "acceptable_iter": "10",
            "acceptable_constr_viol_tol": "1e-6", "acceptable_compl_inf_tol": "1e-6"}
+# A round after the first starts from the previous round's primal-dual point (its new rows with zero
+# multipliers). The driver's ldlt then orders by METIS: with its AMD order the warm-started
+# factorizations crawl (crossing traffic of 50: 58 s for 24 iterations against 0.9 s). Small pushes
+# keep the point where it was; mu_init serves the monotone retry (the adaptive update chooses its own).
+_ROUNDS_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_mult_bound_push": "1e-6"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
     # KKT systems MUMPS spends most of its time in per-call overhead. Where a round ends in a too
     # small search direction (a ring of 4), the monotone barrier update finishes the job.
     "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
-                             _ROUNDS, {"mu_strategy": "monotone"}),
+                             _ROUNDS, {"mu_strategy": "monotone"}, {**_ROUNDS_WARM, "ldlt_ordering": "metis"}),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
-    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, _ROUNDS, {"mu_strategy": "monotone"}),
+    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, _ROUNDS, {"mu_strategy": "monotone"},
+                           _ROUNDS_WARM),
     # Any other AMPL solver: nothing is added to the user's options.
     "generic": SolverProfile("generic"),
 }

@@ -250,6 +250,7 @@ class _Case:
         self.files: dict[str, str] = {}
         self.solver_path: Path | None = None
         self.solver_options: dict[str, Any] = {}
+        self.warm_options: dict[str, Any] = {}
         self.limit: dict[str, Any] | None = None
         self.out, self.temporary = _out_dir(options.out_dir)
         self.plan: Plan | None = None
@@ -328,7 +329,9 @@ class _Case:
         self.solver_path = solvers.find_solver(self.options.solver or sc.solver)
         self.profile = solvers.solver_profile(self.options.profile, self.solver_path)
         defaults = {**self.profile.trajectory_options, **(self.profile.rounds_options if self.plan.rounds else {})}
-        self.solver_options = {**defaults, **sc.solver_options, **self.options.solver_options}
+        given = {**sc.solver_options, **self.options.solver_options}
+        self.solver_options = {**defaults, **given}
+        self.warm_options = {**defaults, **self.profile.rounds_warm_options, **given}
         self.files.update({"nl": str(self.out / f"{sc.name}.nl"), "row": str(self.out / f"{sc.name}.row"),
                            "col": str(self.out / f"{sc.name}.col"), "sol": str(self.out / f"{sc.name}.sol"),
                            "log": str(self.out / f"{sc.name}.log")})
@@ -377,28 +380,20 @@ class _Case:
         self.report("refine", self.refinement_note, 0.0)
         self.prob, self.result, self.trajs = unrefined
 
-    def solve_round(self, start: np.ndarray | None) -> None:
-        """Write, solve and read back one NLP, from the previous round's primal point when there is one.
-
-        The next round starts from the previous primal point only: the solver computes its own
-        multipliers. Handing it the previous multipliers as well (``warm_start_init_point``) made
-        the driver's ``ldlt`` factorizations crawl on the enlarged NLP (crossing traffic of 50: 49 s
-        for 24 iterations, against 1 s for 40 from the primal point alone).
-        """
+    def solve_round(self, start: WarmStart | None) -> None:
+        """Write, solve and read back one NLP, from the previous round's primal-dual point when there is one."""
         self.round += 1
         sc, prob = self.sc, self.prob
-        primal = None if start is None else WarmStart(start, np.full(prob.model.n_cons, np.nan),
-                                                     np.full(prob.model.n_vars, np.nan),
-                                                     np.full(prob.model.n_vars, np.nan))
         nlmap = self.timed("write", lambda: solvers.write_for_solve(
-            prob.model, self.out / sc.name, primal, self.profile, self.options.binary,
+            prob.model, self.out / sc.name, start, self.profile, self.options.binary,
             self.options.comments and not self.options.binary), lambda m: f"{m.nl_path} (round {self.round})")
-        self.result = self.run_solver(nlmap, self.solver_options)
-        retry = {**self.solver_options, **self.profile.retry_options}
-        if self.result.status.word in ("failure", "infeasible") and retry != self.solver_options:
+        options = self.solver_options if start is None else self.warm_options
+        self.result = self.run_solver(nlmap, options, start)
+        retry = {**options, **self.profile.retry_options}
+        if self.result.status.word in ("failure", "infeasible") and retry != options:
             self.report("solve", f"round {self.round}: {_solve_line(self.result)}; again with "
                         + ", ".join(f"{k}={v}" for k, v in self.profile.retry_options.items()), self.result.times["solve"])
-            self.result = self.run_solver(nlmap, retry)
+            self.result = self.run_solver(nlmap, retry, start)
         self.history.append({"round": self.round, "pairs_in_nlp": prob.n_pair_intervals,
                              "eval_points": int(sum(v.ne for v in prob.vehicles)), "status": self.result.status.word,
                              "iterations": self.result.iterations, "solver_time_s": self.result.solver_time_s,
@@ -408,12 +403,12 @@ class _Case:
             self.limit = {"seconds": self.options.time_limit, "stage": "solve", "message": self.result.message}
         self.read_back()
 
-    def run_solver(self, nlmap: Any, options: dict[str, Any]) -> Result:
+    def run_solver(self, nlmap: Any, options: dict[str, Any], start: WarmStart | None) -> Result:
         """The solver on the written NLP, with what is left of the time limit; its time and iterations count."""
         self.check_time("solve")
         self.arm(self.options.stop_grace)
         try:
-            result = solvers.solve_written(self.prob.model, nlmap, self.solver_path, options, self.remaining(), None,
+            result = solvers.solve_written(self.prob.model, nlmap, self.solver_path, options, self.remaining(), start,
                                            self.options.log or False, self.profile, self.options.stop_grace)
         except SolverTimeoutError as exc:
             raise TimeLimitReached(f"the time limit of {self.options.time_limit:g} s was reached during the solve "

@@ -25,6 +25,9 @@ class Problem:
     """The model and the index maps needed to read trajectories and duals back out of it.
 
     ``pairs`` holds the interval pairs ``(a, b, k, j)`` in the NLP, one row per dual of ``pair_y``.
+    ``point_rows`` names the constraint families with one row per evaluation point (the vehicle of
+    each row, its points in order), ``interval_rows`` the variables and families whose rows are
+    one vehicle's evaluation intervals (obstacle avoidance): what a refinement reshapes.
     """
 
     scenario: Scenario
@@ -38,6 +41,8 @@ class Problem:
     obstacle_duals: dict[tuple[int, int], tuple[Any, Any]] = field(default_factory=dict)
     pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=np.int64))
     pair_y: Any = None
+    point_rows: dict[str, np.ndarray] = field(default_factory=dict)
+    interval_rows: dict[str, int] = field(default_factory=dict)
 
     @property
     def n_pair_intervals(self) -> int:
@@ -71,13 +76,16 @@ def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[n
     T = m.var("T", shape=len(specs), lb=[v.duration[0] / scaling.time for v in specs],
               ub=[v.duration[1] / scaling.time for v in specs])
     explicit = disc.eval_states == "explicit"
-    vehicles = add_vehicles(m, specs, grid, scaling, T, eval_s, explicit)
+    vehicles, point_rows = add_vehicles(m, specs, grid, scaling, T, eval_s, explicit)
     obstacles = [av.scaled_obstacle(o, scaling) for o in scenario.obstacles]
     zone = av.scaled_zone(scenario.separation, scaling) if scenario.separation else None
-    prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone)
+    prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone, point_rows=point_rows)
     for a, veh in enumerate(vehicles):
         for o, obs in enumerate(obstacles):
-            prob.obstacle_duals[a, o] = av.add_obstacle(m, veh, obs)
+            before = len(m.constraints)
+            prob.obstacle_duals[a, o] = y, aux = av.add_obstacle(m, veh, obs)
+            declared = list(m.constraints)[before:] + [item.name for item in (y, aux) if item is not None]
+            prob.interval_rows.update({name: a for name in declared})
     if zone is not None and len(vehicles) > 1:
         prob.pairs = all_pairs(prob) if pairs is None else np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
         if len(prob.pairs):

@@ -74,11 +74,17 @@ def interval_map(old_s: np.ndarray, new_s: np.ndarray) -> list[np.ndarray]:
     ``new_s`` must contain every old point: an interval-pair constraint on old interval ``k`` then
     carries over to each of its pieces.
     """
+    position = point_map(old_s, new_s)
+    return [np.arange(position[k], position[k + 1]) for k in range(len(old_s) - 1)]
+
+
+def point_map(old_s: np.ndarray, new_s: np.ndarray) -> np.ndarray:
+    """The index in ``new_s`` of every old evaluation point (a refinement keeps them all)."""
     old_s, new_s = _checked(old_s), _checked(new_s)
     position = np.clip(np.searchsorted(new_s, old_s - 1e-12), 0, len(new_s) - 1)
     if np.any(np.abs(new_s[position] - old_s) > 1e-12):
         raise ValueError("the new evaluation points must contain every old one")
-    return [np.arange(position[k], position[k + 1]) for k in range(len(old_s) - 1)]
+    return position
 
 
 def _checked(points: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.result import Result
+from modelgen.result import Result, WarmStart
 from modelgen.trajectory import certify, problem, refine
 from modelgen.trajectory.solution import Trajectory
 
@@ -97,34 +97,95 @@ def _keys(*tables: np.ndarray) -> list[np.ndarray]:
     return [((t[:, 0] * width + t[:, 1]) * width + t[:, 2]) * width + t[:, 3] for t in tables]
 
 
-def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs: list[Trajectory]) -> np.ndarray:
-    """The previous round's primal point for the next round's NLP, in the new model's flat order.
+def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs: list[Trajectory]) -> WarmStart:
+    """The previous round's primal-dual point for the next round's NLP, in the new model's flat order.
 
     Every variable starts from the trajectories (duals of new interval pairs from a separating
-    direction); variables of the same name and shape keep their solved values, and so does the
-    pair dual of every interval pair of the old NLP whose two intervals a refinement left whole.
-    Their numbers may shift (interval ``k`` of the refined grid is another piece of time than
-    interval ``k`` of the old one), so pairs are matched by the old intervals they lie in. A piece
-    of a split interval has other corners than the whole, so its dual starts afresh from the
-    trajectories: the whole's dual started a random encounter's refined NLP where Ipopt's
-    restoration phase failed (seed 88).
+    direction). What the old NLP also had keeps its solved value, its constraint multiplier and
+    its bound multipliers: items of the same name and shape, the rows of every evaluation point a
+    refinement kept (old points stay), of every interval it left whole, and of every interval
+    pair of two whole intervals. Interval numbers may shift (interval ``k`` of the refined grid is
+    another piece of time than interval ``k`` of the old one), so rows are matched by the old
+    points and intervals they stand for. A piece of a split interval has other corners than the
+    whole, so its rows start afresh: the whole's pair dual started a random encounter's refined
+    NLP where Ipopt's restoration phase failed (seed 88). Multipliers of new rows are unknown (NaN:
+    zero in the warm start).
     """
     problem.initialise(new, trajs)
-    x = np.empty(new.model.n_vars)
-    named = in_old_intervals(new.pairs, old.eval_s, new.eval_s)
-    whole = np.flatnonzero((named[:, 2:] >= 0).all(axis=1))
-    rows_old, rows_new = _shared_rows(old.pairs, named[whole])
-    rows_new = whole[rows_new]
+    rows = _RowMatch(old, new)
+    x = np.concatenate([var.init.reshape(-1) for var in new.model.variables.values()])
+    lower, upper = np.full(new.model.n_vars, np.nan), np.full(new.model.n_vars, np.nan)
+    old_lower, old_upper = result.lower_multipliers_flat, result.upper_multipliers_flat
     for name, var in new.model.variables.items():
-        x[var.start:var.start + var.size] = var.init.reshape(-1)
-        before = old.model.variables.get(name)
+        for target, source in ((x, result.x_flat), (lower, old_lower), (upper, old_upper)):
+            rows.carry(target, source, name, var, old.model.variables.get(name))
+    duals = np.full(new.model.n_cons, np.nan)
+    for name, family in new.model.constraints.items():
+        rows.carry(duals, result.duals_flat, name, family, old.model.constraints.get(name))
+    return WarmStart(np.where(np.isfinite(x), x, 0.0), duals, lower, upper)
+
+
+class _RowMatch:
+    """Which rows of an old model's item stand for which rows of the new model's item of the same name."""
+
+    def __init__(self, old: problem.Problem, new: problem.Problem):
+        self.old, self.new = old, new
+        self.points = [refine.point_map(o, n) for o, n in zip(old.eval_s, new.eval_s)]
+        self.intervals = [_whole_intervals(o, n) for o, n in zip(old.eval_s, new.eval_s)]
+        named = in_old_intervals(new.pairs, old.eval_s, new.eval_s)
+        whole = np.flatnonzero((named[:, 2:] >= 0).all(axis=1))
+        pairs_old, pairs_new = _shared_rows(old.pairs, named[whole])
+        self.pairs = pairs_old, whole[pairs_new]
+        self.positions = {v.R.name: v.index for v in new.vehicles if v.R is not None}
+
+    def carry(self, target: np.ndarray, source: np.ndarray, name: str, item: Any, before: Any) -> None:
+        """Copy the old item's values of the matched rows (all of them when nothing reshapes it)."""
         if before is None:
-            continue
-        if name == "y_pairs":
-            _copy_rows(x, result.x_flat, var, before, rows_old, rows_new)
-        elif before.shape == var.shape:
-            x[var.start:var.start + var.size] = result.x_flat[before.start:before.start + before.size]
-    return np.where(np.isfinite(x), x, 0.0)
+            return
+        matched = self.matched(name, before)
+        if matched is None:
+            if before.shape == item.shape:
+                target[item.start:item.start + item.size] = source[before.start:before.start + before.size]
+            return
+        (rows_old, rows_new), axis = matched
+        target[item.start + _flat(item.shape, rows_new, axis)] = source[before.start + _flat(before.shape, rows_old, axis)]
+
+    def matched(self, name: str, before: Any) -> tuple[tuple[np.ndarray, np.ndarray], int] | None:
+        """Old and new row numbers, and the axis they number; None for an item no round reshapes."""
+        if name == "y_pairs" or name.startswith("pairs_"):
+            return self.pairs, 0
+        if name in self.new.point_rows:
+            return self.point_rows(self.old.point_rows[name], self.new.point_rows[name]), 0
+        if name in self.new.interval_rows:
+            kept = self.intervals[self.new.interval_rows[name]]
+            return (np.flatnonzero(kept >= 0), kept[kept >= 0]), 0
+        if name in self.positions:
+            at = self.points[self.positions[name]]
+            return (np.arange(len(at)), at), 1
+        return None
+
+    def point_rows(self, owner_old: np.ndarray, owner_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of a family with one row per evaluation point: each old point's row, and its row now."""
+        first_new = {int(v): int(np.flatnonzero(owner_new == v)[0]) for v in np.unique(owner_new)}
+        rows_new = np.empty(len(owner_old), dtype=np.int64)
+        for v in np.unique(owner_old):
+            mine = np.flatnonzero(owner_old == v)
+            rows_new[mine] = first_new[int(v)] + self.points[int(v)]
+        return np.arange(len(owner_old)), rows_new
+
+
+def _flat(shape: tuple[int, ...], rows: np.ndarray, axis: int) -> np.ndarray:
+    """Flat offsets of the entries of ``rows`` along ``axis`` (0, or 1 of a 2-D item) of an item of ``shape``."""
+    if axis == 0:
+        width = int(np.prod(shape[1:], dtype=np.int64)) if len(shape) > 1 else 1
+        return (rows[:, None] * width + np.arange(width)).reshape(-1)
+    return (np.arange(shape[0])[:, None] * shape[1] + rows[None, :]).reshape(-1)
+
+
+def _whole_intervals(old_s: np.ndarray, new_s: np.ndarray) -> np.ndarray:
+    """Per old interval, its number in the new grid when a refinement left it whole, else -1."""
+    return np.array([pieces[0] if len(pieces) == 1 else -1 for pieces in refine.interval_map(old_s, new_s)],
+                    dtype=np.int64)
 
 
 def in_old_intervals(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.ndarray]) -> np.ndarray:
@@ -133,9 +194,8 @@ def in_old_intervals(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.
         return pairs
     table = np.full((len(new_s), max(len(s) for s in new_s) - 1), -1, dtype=np.int64)   # vehicle × new interval
     for v, (old, new) in enumerate(zip(old_s, new_s)):
-        for k, pieces in enumerate(refine.interval_map(old, new)):
-            if len(pieces) == 1:
-                table[v, pieces[0]] = k
+        whole = _whole_intervals(old, new)
+        table[v, whole[whole >= 0]] = np.flatnonzero(whole >= 0)
     named = pairs.copy()
     for side in (0, 1):
         named[:, 2 + side] = table[pairs[:, side], pairs[:, 2 + side]]
@@ -152,15 +212,6 @@ def _shared_rows(old_pairs: np.ndarray, new_pairs: np.ndarray) -> tuple[np.ndarr
     at = np.minimum(at, len(order) - 1)
     found = old_keys[order][at] == new_keys
     return order[at[found]], np.flatnonzero(found)
-
-
-def _copy_rows(target: np.ndarray, source: np.ndarray, new_item: Any, old_item: Any, rows_old: np.ndarray,
-               rows_new: np.ndarray) -> None:
-    """Copy whole rows of a variable laid out one row per interval pair (the pair duals)."""
-    width = int(np.prod(new_item.shape[1:], dtype=np.int64)) if len(new_item.shape) > 1 else 1
-    columns = np.arange(width)
-    target[new_item.start + (rows_new[:, None] * width + columns).reshape(-1)] = \
-        source[old_item.start + (rows_old[:, None] * width + columns).reshape(-1)]
 
 
 def remap_pairs(pairs: np.ndarray, old_s: list[np.ndarray], new_s: list[np.ndarray]) -> np.ndarray:

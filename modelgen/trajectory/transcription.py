@@ -186,26 +186,31 @@ def group_vehicles(vehicles: list[VehicleNLP], T: Any) -> list[VehicleGroup]:
 
 
 def add_vehicles(m: Any, specs: tuple[VehicleSpec, ...], grid: Grid, scaling: Scaling, T: Any,
-                 eval_s: list[np.ndarray], explicit: bool = False) -> list[VehicleNLP]:
+                 eval_s: list[np.ndarray], explicit: bool = False) -> tuple[list[VehicleNLP], dict[str, np.ndarray]]:
     """Declare every vehicle's variables, then the dynamics and path-constraint families of each group.
 
-    ``explicit`` adds the positions at the evaluation points as variables (see the module).
+    ``explicit`` adds the positions at the evaluation points as variables (see the module). Also
+    returns the families with one row per evaluation point, each with the vehicle of every row.
     """
     vehicles = [declare_vehicle(m, a, spec, grid, scaling, T[a], eval_s[a], explicit) for a, spec in enumerate(specs)]
+    point_rows: dict[str, np.ndarray] = {}
     for group in group_vehicles(vehicles, T):
         add_dynamics(m, group)
-        add_path_constraints(m, group)
-        if explicit:
-            add_eval_positions(m, group)
-    return vehicles
+        names = add_path_constraints(m, group) + (add_eval_positions(m, group) if explicit else [])
+        owner = np.concatenate([np.full(v.ne, v.index) for v in group.vehicles])
+        point_rows.update({name: owner for name in names})
+    return vehicles, point_rows
 
 
-def add_eval_positions(m: Any, group: VehicleGroup) -> None:
+def add_eval_positions(m: Any, group: VehicleGroup) -> list[str]:
     """``R = E·X``: the evaluation-point position variables tied to the node states, one row per point."""
     model = group.first.spec.model
+    names = []
     for row, axis in enumerate(group.first.position_names):
         r = VarRef(np.concatenate([v.R.index[row] for v in group.vehicles]), m)
-        m.subject_to(f"eval_{group.label}_{axis}", r - group.at_eval(model.state_names.index(axis), "x") == 0.0)
+        names.append(m.subject_to(f"eval_{group.label}_{axis}",
+                                  r - group.at_eval(model.state_names.index(axis), "x") == 0.0).name)
+    return names
 
 
 def add_dynamics(m: Any, group: VehicleGroup) -> None:
@@ -228,11 +233,12 @@ def add_dynamics(m: Any, group: VehicleGroup) -> None:
         m.subject_to(f"dyn_{group.label}_{name}", derivative == factor * group.durations * f[i])
 
 
-def add_path_constraints(m: Any, group: VehicleGroup) -> None:
+def add_path_constraints(m: Any, group: VehicleGroup) -> list[str]:
     """Path constraints ``g ≤ 0`` at the collocation nodes and at the evaluation points (10).
 
     State bounds hold at the nodes as variable bounds; they are repeated at the evaluation points
-    as linear ranges, since the interpolating polynomial can overshoot between nodes.
+    as linear ranges, since the interpolating polynomial can overshoot between nodes. Returns the
+    names of the families at the evaluation points.
     """
     first = group.first
     grid, spec = first.grid, first.spec
@@ -243,12 +249,16 @@ def add_path_constraints(m: Any, group: VehicleGroup) -> None:
     x_eval = [group.at_eval(i, "x") for i in range(nx)]
     at_eval = ([x * first.x_scale[i] for i, x in enumerate(x_eval)],
                [group.at_eval(j, "u") * first.u_scale[j] for j in range(nu)])
+    at_points = []
     for where, (x, u) in (("nodes", at_nodes), ("eval", at_eval)):
         for name, g in spec.model.path(x, u, spec.params).items():
-            m.subject_to(f"path_{group.label}_{name}_{where}", g <= 0.0)
+            family = m.subject_to(f"path_{group.label}_{name}_{where}", g <= 0.0)
+            if where == "eval":
+                at_points.append(family.name)
     limits = spec.model.bounds(spec.params)
     for i, name in enumerate(spec.model.state_names):
         lo, hi = limits.get(name, (-np.inf, np.inf))
         if np.isfinite(lo) or np.isfinite(hi):
-            m.subject_to(f"bound_{group.label}_{name}_eval", x_eval[i], lb=lo / first.x_scale[i],
-                         ub=hi / first.x_scale[i])
+            at_points.append(m.subject_to(f"bound_{group.label}_{name}_eval", x_eval[i], lb=lo / first.x_scale[i],
+                                          ub=hi / first.x_scale[i]).name)
+    return at_points
