@@ -83,7 +83,7 @@ def same_times(ours: dict[str, float], theirs: dict[str, float], tolerance: floa
 def main() -> None:
     args = parse_arguments()
     options = SolveOptions(solver_options=parse_options(args.option), plots=False, paper=args.setting == "paper")
-    extra = [word for option in args.option for word in ("--option", option)]
+    extra = [word for option in args.option for word in ("--option", option)] + (["--paper"] if options.paper else [])
     if args.dual_time_bound is not None:
         print(f"pair duals' time bound: {args.dual_time_bound:g}")
         extra += ["--dual-time-bound", str(args.dual_time_bound)]
