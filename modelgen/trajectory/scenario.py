@@ -88,7 +88,7 @@ class RefinementSpec:
 
     enabled: bool = True
     threshold: float = 0.99
-    max_passes: int = 4
+    max_passes: int = 8
 
 
 @dataclass(frozen=True)
