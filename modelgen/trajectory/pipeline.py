@@ -324,8 +324,7 @@ class _Case:
 
         After each solve the next NLP gets both the interval pairs that came near and, where the
         polynomials fall short, refined evaluation points (the pairs carried to their pieces): one
-        solve per round instead of one for the pairs and one for the points (crossing traffic of
-        100: 6 solves in 146 s instead of 10 in 218 s).
+        solve per round, not one for the pairs and another for the points.
         """
         sc = self.timed("load", lambda: scenario if isinstance(scenario, Scenario) else load(os.fspath(scenario)),
                         _load_line)
