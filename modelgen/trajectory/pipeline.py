@@ -365,12 +365,11 @@ class _Case:
             more = bool(len(added)) and self.round < self.plan.max_rounds
             pairs = rounds.merge(prob.pairs, added) if more else prob.pairs
             refined = self.refinement(prob, trajs, pairs)
-            if refined is None:
-                if more:
-                    continue
+            if refined is not None:
+                unrefined = unrefined or (prob, self.result, trajs)
+                eval_s, pairs = refined
+            elif not more:
                 break
-            unrefined = unrefined or (prob, self.result, trajs)
-            eval_s, pairs = refined
         self.finish_rounds()
 
     def refinement_failed(self, unrefined: tuple[problem.Problem, Result, list[Trajectory]]) -> None:

@@ -27,7 +27,8 @@ class Problem:
     ``pairs`` holds the interval pairs ``(a, b, k, j)`` in the NLP, one row per dual of ``pair_y``.
     ``point_rows`` names the constraint families with one row per evaluation point (the vehicle of
     each row, its points in order), ``interval_rows`` the variables and families whose rows are
-    one vehicle's evaluation intervals (obstacle avoidance): what a refinement reshapes.
+    one vehicle's evaluation intervals (obstacle avoidance), ``pair_rows`` those with one row per
+    interval pair: what a round or a refinement reshapes.
     """
 
     scenario: Scenario
@@ -43,6 +44,7 @@ class Problem:
     pair_y: Any = None
     point_rows: dict[str, np.ndarray] = field(default_factory=dict)
     interval_rows: dict[str, int] = field(default_factory=dict)
+    pair_rows: set[str] = field(default_factory=set)
 
     @property
     def n_pair_intervals(self) -> int:
@@ -89,7 +91,9 @@ def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[n
     if zone is not None and len(vehicles) > 1:
         prob.pairs = all_pairs(prob) if pairs is None else np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
         if len(prob.pairs):
+            before = len(m.constraints)
             prob.pair_y = av.add_pairs(m, av.EvalTable(m, vehicles, zone.axes, T), zone, prob.pairs)
+            prob.pair_rows = {prob.pair_y.name, *list(m.constraints)[before:]}
     _objective(m, prob, scenario)
     return prob
 

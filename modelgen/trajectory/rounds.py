@@ -142,7 +142,7 @@ class _RowMatch:
         """Copy the old item's values of the matched rows (all of them when nothing reshapes it)."""
         if before is None:
             return
-        matched = self.matched(name, before)
+        matched = self.matched(name)
         if matched is None:
             if before.shape == item.shape:
                 target[item.start:item.start + item.size] = source[before.start:before.start + before.size]
@@ -150,9 +150,9 @@ class _RowMatch:
         (rows_old, rows_new), axis = matched
         target[item.start + _flat(item.shape, rows_new, axis)] = source[before.start + _flat(before.shape, rows_old, axis)]
 
-    def matched(self, name: str, before: Any) -> tuple[tuple[np.ndarray, np.ndarray], int] | None:
+    def matched(self, name: str) -> tuple[tuple[np.ndarray, np.ndarray], int] | None:
         """Old and new row numbers, and the axis they number; None for an item no round reshapes."""
-        if name == "y_pairs" or name.startswith("pairs_"):
+        if name in self.new.pair_rows:
             return self.pairs, 0
         if name in self.new.point_rows:
             return self.point_rows(self.old.point_rows[name], self.new.point_rows[name]), 0
