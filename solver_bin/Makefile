@@ -6,10 +6,10 @@ CXX      ?= g++
 OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
-LDLIBS   ?= -lipopt -lamd -lldl -lmetis
+LDLIBS   ?= -lipopt -lamd -lldl -lmetis -lblas
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
+DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
 all: bin/ipopt bin/nlcheck bin/ldltcheck
@@ -22,9 +22,9 @@ bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS) -pthread -o $@ $^ $(LDLIBS)
 
-bin/ldltcheck: build/ldlt.o build/ldltcheck.o
+bin/ldltcheck: build/ldlt.o build/supernodal.o build/ldltcheck.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis
+	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis -lblas
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

@@ -17,6 +17,11 @@ namespace {
 constexpr int kRuizPasses = 1;
 // Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished.
 constexpr int kMaxReorders = 20;
+// The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
+// the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel
+// saves (Table I: under 1e6; crossing traffic of 50, 3.5e6: 1.2x the time), above it the dense
+// blocks dominate (a ring of 20, 4.3e7: 0.5x; crossing traffic of 100, 1.2e8: 0.26x).
+constexpr double kSupernodalFlops = 1e7;
 }  // namespace
 
 bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
@@ -320,9 +325,51 @@ long SparseLDLT::elimination_tree(const std::vector<int>& perm, std::vector<int>
   return lp[n];
 }
 
-// Upper triangle of P A P^T with the slot of every pattern entry, the elimination tree and
-// the column counts of L.
+// The same elimination with every subtree's columns contiguous: a postorder of the elimination
+// tree (parent) of P A P^T (children in their order), which keeps the entries of L and every
+// pivot (a column's pivot depends only on its descendants) and lets columns of one pattern form
+// supernodes.
+std::vector<int> SparseLDLT::postordered(const std::vector<int>& perm, const std::vector<int>& parent) const {
+  const int n = n_;
+  std::vector<int> head(n, -1), next(n, -1), stack, order;
+  order.reserve(n);
+  for (int j = n - 1; j >= 0; --j)
+    if (parent[j] >= 0) {
+      next[j] = head[parent[j]];
+      head[parent[j]] = j;
+    }
+  for (int root = 0; root < n; ++root) {
+    if (parent[root] >= 0) continue;
+    stack.assign(1, root);
+    while (!stack.empty()) {
+      const int j = stack.back();
+      if (head[j] >= 0) {
+        const int child = head[j];
+        head[j] = next[child];
+        stack.push_back(child);
+      } else {
+        stack.pop_back();
+        order.push_back(perm[j]);
+      }
+    }
+  }
+  return order;
+}
+
+// The kernel of the order (for the supernodal one the order is postordered; the simplicial one
+// keeps it as it is, rounding and all), then the upper triangle of P A P^T with the slot of every
+// pattern entry, the elimination tree, the column counts of L and the supernodes.
 void SparseLDLT::symbolic() {
+  ++orders_;
+  kernel_ = kernel_asked_;
+  if (kernel_ != Kernel::simplicial) {
+    std::vector<int> parent, lnz;
+    elimination_tree(perm_, parent, lnz);
+    double flops = 0.0;
+    for (int c : lnz) flops += static_cast<double>(c) * c;
+    if (kernel_ == Kernel::automatic) kernel_ = flops >= kSupernodalFlops ? Kernel::supernodal : Kernel::simplicial;
+    if (kernel_ == Kernel::supernodal) perm_ = postordered(perm_, parent);
+  }
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
   std::vector<int> iperm(n);
@@ -333,8 +380,7 @@ void SparseLDLT::symbolic() {
   std::vector<int> next(count.begin(), count.end() - 1);
   for (int k = 0; k < nz; ++k) order[next[std::max(iperm[row_[k]], iperm[col_[k]])]++] = k;
   std::vector<int> mark(n, -1), where(n, 0);
-  cp_.assign(n + 1, 0);
-  ci_.clear();
+  std::vector<int> cp(n + 1, 0), ci;
   slot_.assign(nz, 0);
   for (int j = 0; j < n; ++j) {
     for (int q = count[j]; q < count[j + 1]; ++q) {
@@ -342,13 +388,15 @@ void SparseLDLT::symbolic() {
       int i = std::min(iperm[row_[k]], iperm[col_[k]]);
       if (mark[i] != j) {
         mark[i] = j;
-        where[i] = static_cast<int>(ci_.size());
-        ci_.push_back(i);
+        where[i] = static_cast<int>(ci.size());
+        ci.push_back(i);
       }
       slot_[k] = where[i];
     }
-    cp_[j + 1] = static_cast<int>(ci_.size());
+    cp[j + 1] = static_cast<int>(ci.size());
   }
+  cp_.swap(cp);
+  ci_.swap(ci);
   cx_.assign(ci_.size(), 0.0);
   parent_.assign(n, -1);
   lnz_.assign(n, 0);
@@ -356,10 +404,17 @@ void SparseLDLT::symbolic() {
   pattern_.assign(n, 0);
   lp_.assign(n + 1, 0);
   ldl_symbolic(n, cp_.data(), ci_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(), nullptr, nullptr);
-  li_.assign(lp_[n], 0);
-  lx_.assign(lp_[n], 0.0);
-  d_.assign(n, 0.0);
-  work_.assign(n, 0.0);
+  if (kernel_ == Kernel::supernodal) {
+    supernodal_.analyse(n, cp_, ci_, parent_, lnz_);
+    li_.clear();
+    lx_.clear();
+  } else {
+    supernodal_ = SupernodalLDLT();
+    li_.assign(lp_[n], 0);
+    lx_.assign(lp_[n], 0.0);
+    d_.assign(n, 0.0);
+    work_.assign(n, 0.0);
+  }
   solve_work_.assign(n, 0.0);
 }
 
@@ -385,25 +440,33 @@ void SparseLDLT::equilibrate() {
   }
 }
 
-// SuiteSparse LDL's up-looking numeric phase on S P A P^T S; the first zero or non-finite pivot
-// (LDL stops at an exact zero; a non-finite one spreads to the pivots after it) makes it singular.
+// The numeric phase on S P A P^T S, by the kernel of the order: SuiteSparse LDL's up-looking one
+// (which stops at an exact zero pivot; a non-finite one spreads to the pivots after it) or the
+// supernodal one.  The first zero or non-finite pivot makes the matrix singular.
 SparseLDLT::Status SparseLDLT::numeric(const double* val, int& bad_node) {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
   std::fill(cx_.begin(), cx_.end(), 0.0);
   for (int k = 0; k < nz; ++k) cx_[slot_[k]] += val[k];
   equilibrate();
-  int k = ldl_numeric(n, cp_.data(), ci_.data(), cx_.data(), lp_.data(), parent_.data(), lnz_.data(), li_.data(),
-                      lx_.data(), d_.data(), work_.data(), pattern_.data(), flag_.data(), nullptr, nullptr);
-  for (int j = 0; j < k; ++j)
-    if (!std::isfinite(d_[j])) k = j;
+  int k = n;
+  const double* d = d_.data();
+  if (kernel_ == Kernel::supernodal) {
+    k = supernodal_.factor(cx_);
+    d = supernodal_.pivots().data();
+  } else {
+    k = ldl_numeric(n, cp_.data(), ci_.data(), cx_.data(), lp_.data(), parent_.data(), lnz_.data(), li_.data(),
+                    lx_.data(), d_.data(), work_.data(), pattern_.data(), flag_.data(), nullptr, nullptr);
+    for (int j = 0; j < k; ++j)
+      if (!std::isfinite(d_[j])) k = j;
+  }
   negatives_ = 0;
   if (k < n) {
     bad_node = perm_[k];
     rank_ = k;
     return Status::singular;
   }
-  for (int j = 0; j < n; ++j) negatives_ += d_[j] < 0;
+  for (int j = 0; j < n; ++j) negatives_ += d[j] < 0;
   rank_ = n;
   return Status::ok;
 }
@@ -441,13 +504,17 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
 void SparseLDLT::solve(double* b) const {
   const int n = n_;
   std::vector<double>& x = solve_work_;
-  int* lp = const_cast<int*>(lp_.data());
-  int* li = const_cast<int*>(li_.data());
-  double* lx = const_cast<double*>(lx_.data());
   for (int k = 0; k < n; ++k) x[k] = b[perm_[k]] * scale_[k];
-  ldl_lsolve(n, x.data(), lp, li, lx);
-  ldl_dsolve(n, x.data(), const_cast<double*>(d_.data()));
-  ldl_ltsolve(n, x.data(), lp, li, lx);
+  if (kernel_ == Kernel::supernodal) {
+    supernodal_.solve(x.data());
+  } else {
+    int* lp = const_cast<int*>(lp_.data());
+    int* li = const_cast<int*>(li_.data());
+    double* lx = const_cast<double*>(lx_.data());
+    ldl_lsolve(n, x.data(), lp, li, lx);
+    ldl_dsolve(n, x.data(), const_cast<double*>(d_.data()));
+    ldl_ltsolve(n, x.data(), lp, li, lx);
+  }
   for (int k = 0; k < n; ++k) b[perm_[k]] = x[k] * scale_[k];
 }
 

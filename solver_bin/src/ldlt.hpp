@@ -12,8 +12,12 @@
 //     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
 //     a METIS order that left nodes without a partner is chosen again when a later matrix has
 //     fewer zero diagonals (a warm start's first matrix, see factor() in ldlt.cpp);
-//   - the factorization is SuiteSparse LDL (libldl): the up-looking sparse LDL^T with 1x1
-//     pivots in that static order (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005);
+//   - the order is postordered (same fill, same pivots), then factorized with 1x1 pivots in
+//     that static order by one of two kernels: SuiteSparse LDL (libldl), the up-looking sparse
+//     LDL^T (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005), or the supernodal LDL^T of
+//     supernodal.hpp, whose dense blocks run in BLAS-3; by default the supernodal one when a
+//     factorization takes many multiply-adds (dense trailing blocks), as the KKT systems of many
+//     coupled vehicles do;
 //   - the inertia is the sign count of D (Sylvester's law of inertia);
 //   - the matrix is equilibrated first (one pass of symmetric Ruiz scaling);
 //   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
@@ -23,11 +27,19 @@
 #pragma once
 #include <vector>
 
+#include "supernodal.hpp"
+
 namespace nlsolve {
 
 class SparseLDLT {
  public:
   enum class Ordering { amd, metis, automatic };
+  // The numeric kernel: column at a time (SuiteSparse LDL), supernodal, or chosen per order from
+  // the multiply-adds of a factorization (the default).
+  enum class Kernel { simplicial, supernodal, automatic };
+  void set_kernel(Kernel k) { kernel_asked_ = k; }
+  // The kernel of the current order (simplicial or supernodal).
+  Kernel chosen_kernel() const { return kernel_; }
   // Ordering used whenever the order is chosen (first factorization, re-orderings); default amd.
   void set_ordering(Ordering o) { ordering_ = o; }
   // The ordering the current order came from (amd or metis).
@@ -48,6 +60,11 @@ class SparseLDLT {
   void solve(double* b) const;
   // Entries of L of the current order (for statistics and tests).
   long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
+  // Orders chosen so far (the first, and every re-order).
+  long orders() const { return orders_; }
+  // Supernodes of the current order, and the columns of the widest.
+  int supernodes() const { return supernodal_.supernodes(); }
+  int widest_supernode() const { return supernodal_.widest(); }
 
  private:
   bool choose_order(const std::vector<char>& zero_diag);
@@ -55,6 +72,7 @@ class SparseLDLT {
   std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
                                int& unmatched) const;
   long elimination_tree(const std::vector<int>& perm, std::vector<int>& parent, std::vector<int>& lnz) const;
+  std::vector<int> postordered(const std::vector<int>& perm, const std::vector<int>& parent) const;
   void symbolic();
   Status numeric(const double* val, int& bad_node);
   void equilibrate();
@@ -64,21 +82,25 @@ class SparseLDLT {
   std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
   std::vector<int> perm_;                 // new index k holds old node perm_[k]
   std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
+  std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
   std::vector<int> parent_, lp_;          // elimination tree, column pointers of L
   std::vector<int> lnz_, flag_, pattern_; // LDL's per-column counts and scratch
-  std::vector<int> li_;                   // row indices of L
-  std::vector<double> lx_, d_;            // values of L, diagonal D
-  std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
+  std::vector<int> li_;                   // row indices of L (simplicial kernel)
+  std::vector<double> lx_, d_;            // values of L, diagonal D (simplicial kernel)
+  std::vector<double> work_;              // LDL's dense scratch Y of the factorization
+  SupernodalLDLT supernodal_;             // the supernodal kernel's factor
+  Kernel kernel_asked_ = Kernel::automatic;
+  Kernel kernel_ = Kernel::simplicial;
   std::vector<double> scale_;             // S, in the new order
   std::vector<char> zero_diag_;           // nodes the current order treats as zero-diagonal
   int negatives_ = 0;
   int rank_ = 0;
   int reorders_ = 0;
+  long orders_ = 0;
   int unmatched_ = 0;                     // zero-diagonal nodes without a partner in a METIS order
   int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
   Ordering ordering_ = Ordering::amd;
   Ordering chosen_ = Ordering::amd;
-  std::vector<double> work_;              // LDL's dense scratch Y of the factorization
   mutable std::vector<double> solve_work_;  // dense scratch of solve()
 };
 

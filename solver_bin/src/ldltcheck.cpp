@@ -1,8 +1,9 @@
-// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:  ldltcheck [amd|metis|auto] < matrix
+// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:
+//   ldltcheck [amd|metis|auto [auto|simplicial|supernodal]] < matrix
 //
 // Input (whitespace separated): n nz, then nz lines "row col value" (0-based), then n
-// right-hand-side values.  Output: "singular rank" or "ok negatives factor_entries"
-// followed by the n solution values, one per line.
+// right-hand-side values.  Output: "singular rank" or "ok negatives factor_entries supernodes
+// widest_supernode" followed by the n solution values, one per line.
 #include <cstdio>
 #include <cstring>
 #include <vector>
@@ -16,6 +17,14 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[1], "auto")) f.set_ordering(nlsolve::SparseLDLT::Ordering::automatic);
     else if (std::strcmp(argv[1], "amd")) {
       std::fprintf(stderr, "ldltcheck: the ordering is amd, metis or auto\n");
+      return 2;
+    }
+  }
+  if (argc > 2) {
+    if (!std::strcmp(argv[2], "simplicial")) f.set_kernel(nlsolve::SparseLDLT::Kernel::simplicial);
+    else if (!std::strcmp(argv[2], "supernodal")) f.set_kernel(nlsolve::SparseLDLT::Kernel::supernodal);
+    else if (std::strcmp(argv[2], "auto")) {
+      std::fprintf(stderr, "ldltcheck: the kernel is auto, simplicial or supernodal\n");
       return 2;
     }
   }
@@ -45,7 +54,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   f.solve(b.data());
-  std::printf("ok %d %ld\n", f.negatives(), f.factor_entries());
+  std::printf("ok %d %ld %d %d\n", f.negatives(), f.factor_entries(),
+              f.chosen_kernel() == nlsolve::SparseLDLT::Kernel::supernodal ? f.supernodes() : 0, f.widest_supernode());
   for (double x : b) std::printf("%.17g\n", x);
   return 0;
 }

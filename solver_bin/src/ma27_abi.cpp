@@ -12,6 +12,7 @@ namespace nlsolve {
 namespace {
 
 SparseLDLT::Ordering g_ordering = SparseLDLT::Ordering::amd;
+SparseLDLT::Kernel g_kernel = SparseLDLT::Kernel::automatic;
 LdltStats g_stats;
 
 std::vector<std::unique_ptr<SparseLDLT>>& factors() {
@@ -40,6 +41,7 @@ void ldlt_ma27ad(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, ip
   }
   auto f = std::make_unique<SparseLDLT>();
   f->set_ordering(g_ordering);
+  f->set_kernel(g_kernel);
   if (*n < 1 || !f->set_pattern(*n, *nz, row.data(), col.data())) {
     info[0] = *iflag = 1;   // MA27: an index out of range
     return;
@@ -64,11 +66,14 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   }
   iw[0] = ikeep[0];
   *maxfrt = 1;
+  const long orders = f->orders();
   SparseLDLT::Status st = f->factor(a);
+  g_stats.orders += f->orders() - orders;
   ++g_stats.factorizations;
   g_stats.singular += st != SparseLDLT::Status::ok;
   g_stats.factor_entries = f->factor_entries();
   g_stats.ordering = f->chosen_ordering() == SparseLDLT::Ordering::metis ? "metis" : "amd";
+  g_stats.kernel = f->chosen_kernel() == SparseLDLT::Kernel::supernodal ? "supernodal" : "simplicial";
   info[0] = st == SparseLDLT::Status::ok ? 0 : 3;
   info[1] = f->rank();
   info[14] = f->negatives();
@@ -81,8 +86,9 @@ void ldlt_ma27cd(ipfint* n, double* a, ipfint* la, ipfint* iw, ipfint* liw, doub
 
 }  // namespace
 
-void register_ldlt_as_ma27(SparseLDLT::Ordering ordering) {
+void register_ldlt_as_ma27(SparseLDLT::Ordering ordering, SparseLDLT::Kernel kernel) {
   g_ordering = ordering;
+  g_kernel = kernel;
   LSL_setMA27(ldlt_ma27ad, ldlt_ma27bd, ldlt_ma27cd, ldlt_ma27id);
 }
 

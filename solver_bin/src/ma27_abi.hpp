@@ -14,11 +14,13 @@ namespace nlsolve {
 struct LdltStats {
   long factorizations = 0;   // MA27BD calls
   long singular = 0;         // of which reported singular
+  long orders = 0;           // orders chosen (symbolic analyses) during them
   long factor_entries = 0;   // nnz(L) of the last factor
   const char* ordering = "";  // "amd" or "metis": what the last factor's order came from
+  const char* kernel = "";    // "simplicial" or "supernodal": the last factor's numeric kernel
 };
 
-void register_ldlt_as_ma27(SparseLDLT::Ordering ordering);
+void register_ldlt_as_ma27(SparseLDLT::Ordering ordering, SparseLDLT::Kernel kernel);
 LdltStats ldlt_stats();
 
 }  // namespace nlsolve

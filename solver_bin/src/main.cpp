@@ -202,7 +202,9 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
   LdltStats ls = ldlt_stats();
   if (ls.factorizations > 0)
     os << ", \"ldlt_factorizations\": " << ls.factorizations << ", \"ldlt_singular\": " << ls.singular
-       << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_ordering\": \"" << ls.ordering << "\"";
+       << ", \"ldlt_orders\": " << ls.orders
+       << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_ordering\": \"" << ls.ordering << "\""
+       << ", \"ldlt_kernel\": \"" << ls.kernel << "\"";
   os << "}\n";
 }
 
@@ -211,7 +213,7 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
 bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions& opt, StopState& stop,
                LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = make_application(opt.ldlt);
-  if (opt.ldlt) register_ldlt_as_ma27(opt.ldlt_ordering);
+  if (opt.ldlt) register_ldlt_as_ma27(opt.ldlt_ordering, opt.ldlt_kernel);
   // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
   std::string optfile = "ipopt.opt";
   DriverOptions passed = opt;

@@ -112,6 +112,17 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
         err = "ldlt_ordering must be amd, metis or auto, got '" + v + "'";
         return false;
       }
+    } else if (k == "ldlt_kernel") {
+      if (v == "auto") {
+        opt.ldlt_kernel = SparseLDLT::Kernel::automatic;
+      } else if (v == "simplicial") {
+        opt.ldlt_kernel = SparseLDLT::Kernel::simplicial;
+      } else if (v == "supernodal") {
+        opt.ldlt_kernel = SparseLDLT::Kernel::supernodal;
+      } else {
+        err = "ldlt_kernel must be auto, simplicial or supernodal, got '" + v + "'";
+        return false;
+      }
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
     } else {
@@ -131,6 +142,7 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
       {"outlev", "synonym of print_level"},
       {"linear_solver", "Ipopt's linear_solver, plus ldlt: the driver's sparse LDL^T"},
       {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
+      {"ldlt_kernel", "numeric kernel of ldlt: auto, simplicial or supernodal"},
   };
   for (const auto& kv : own) std::fprintf(out, "%-36s %s\n", kv[0], kv[1]);
   for (const auto& kv : app.RegOptions()->RegisteredOptionsList()) {

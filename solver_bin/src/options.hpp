@@ -19,6 +19,7 @@ struct DriverOptions {
   int objno = 1;                // 1-based objective; 0 = none
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
+  SparseLDLT::Kernel ldlt_kernel = SparseLDLT::Kernel::automatic;   // ldlt_kernel=auto|simplicial|supernodal
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
 

@@ -19,16 +19,25 @@ def ldltcheck(driver):
     return exe
 
 
-def factor(exe, rows, cols, vals, n, rhs):
-    """Run ldltcheck; returns ("ok", negatives, x) or ("singular", rank, None)."""
+KERNELS = ["simplicial", "supernodal"]
+
+
+def run_ldltcheck(exe, rows, cols, vals, n, rhs, ordering="amd", kernel="auto"):
+    """Run ldltcheck; returns its words: status and numbers, then the solution."""
     lines = [f"{n} {len(rows)}"] + [f"{int(r)} {int(c)} {float(v)!r}" for r, c, v in zip(rows, cols, vals)]
     lines += [repr(float(b)) for b in rhs]
-    out = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True, text=True, timeout=60)
+    out = subprocess.run([str(exe), ordering, kernel], input="\n".join(lines) + "\n", capture_output=True, text=True,
+                         timeout=60)
     assert out.returncode == 0, out.stderr
-    words = out.stdout.split()
+    return out.stdout.split()
+
+
+def factor(exe, rows, cols, vals, n, rhs, kernel="auto"):
+    """Run ldltcheck; returns ("ok", negatives, x) or ("singular", rank, None)."""
+    words = run_ldltcheck(exe, rows, cols, vals, n, rhs, kernel=kernel)
     if words[0] == "singular":
         return "singular", int(words[1]), None
-    return "ok", int(words[1]), np.array([float(w) for w in words[3:]])
+    return "ok", int(words[1]), np.array([float(w) for w in words[5:]])
 
 
 def triplets(A, rng, duplicates=True):
@@ -78,13 +87,14 @@ def regular(eig):
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_kkt_solution_and_inertia_match_numpy(ldltcheck, seed):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_kkt_solution_and_inertia_match_numpy(ldltcheck, kernel, seed):
     rng, A = draw(seed)
     eig = np.linalg.eigvalsh(A)
     if not regular(eig):
         pytest.skip("numerically singular draw")    # inertia would not be well defined
     b = rng.normal(size=len(A))
-    status, neg, x = factor(ldltcheck, *triplets(A, rng), len(A), b)
+    status, neg, x = factor(ldltcheck, *triplets(A, rng), len(A), b, kernel=kernel)
     assert status == "ok"
     assert neg == int(np.sum(eig < 0))
     assert np.linalg.norm(A @ x - b) <= 1e-8 * np.linalg.norm(A, 1) * np.linalg.norm(x) + 1e-10
@@ -95,57 +105,117 @@ def test_enough_kkt_draws_are_regular():
     assert sum(regular(np.linalg.eigvalsh(draw(seed)[1])) for seed in range(40)) >= 35
 
 
-def test_zero_diagonal_first_in_natural_order_is_delayed(ldltcheck):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_zero_diagonal_first_in_natural_order_is_delayed(ldltcheck, kernel):
     """[[0, 1], [1, 1]] has a zero first pivot in any order that starts with node 0: the order must put
     node 1 first (the plain up-looking factorization would divide by zero)."""
-    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 1.0], 2, [1.0, 3.0])
+    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 1.0], 2, [1.0, 3.0], kernel=kernel)
     assert status == "ok" and neg == 1
     assert x == pytest.approx([2.0, 1.0])
 
 
-def test_two_by_two_pivot_needed_is_reported_singular(ldltcheck):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_two_by_two_pivot_needed_is_reported_singular(ldltcheck, kernel):
     """[[0, 1], [1, 0]] has no LDLᵀ with 1×1 pivots in any order.  The solver says "singular", and
     Ipopt then adds δ_w to the Hessian block and -δ_c to the multiplier block, after which 1×1
     pivots exist (a quasi-definite matrix factorizes in every order)."""
-    status, rank, _ = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 0.0], 2, [1.0, 1.0])
+    status, rank, _ = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [0.0, 1.0, 0.0], 2, [1.0, 1.0], kernel=kernel)
     assert status == "singular"
-    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [1e-8, 1.0, -1e-8], 2, [1.0, 1.0])
+    status, neg, x = factor(ldltcheck, [0, 1, 1], [0, 0, 1], [1e-8, 1.0, -1e-8], 2, [1.0, 1.0], kernel=kernel)
     assert status == "ok" and neg == 1
     assert x == pytest.approx([1.0, 1.0], rel=1e-6)
 
 
-def test_pure_constraint_block_is_singular(ldltcheck):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_pure_constraint_block_is_singular(ldltcheck, kernel):
     """A multiplier row with no entries at all: the matrix is singular, and says so."""
     A = np.array([[2.0, 0.0], [0.0, 0.0]])
-    status, rank, _ = factor(ldltcheck, [0, 1], [0, 1], [2.0, 0.0], 2, [1.0, 1.0])
+    status, rank, _ = factor(ldltcheck, [0, 1], [0, 1], [2.0, 0.0], 2, [1.0, 1.0], kernel=kernel)
     assert status == "singular" and rank == np.linalg.matrix_rank(A)
 
 
-def test_cancelling_pivot_triggers_reorder(ldltcheck):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_cancelling_pivot_triggers_reorder(ldltcheck, kernel):
     """A node whose diagonal is non-zero but whose pivot cancels exactly in the first order: the solver
     re-orders with that node delayed and still factorizes the (regular) matrix."""
     A = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]])   # pivot 2 is 1 - 1 = 0 after node 1
     rng = np.random.default_rng(0)
     b = np.array([1.0, 2.0, 3.0])
-    status, neg, x = factor(ldltcheck, *triplets(A, rng, duplicates=False), 3, b)
+    status, neg, x = factor(ldltcheck, *triplets(A, rng, duplicates=False), 3, b, kernel=kernel)
     assert status == "ok"
     assert neg == int(np.sum(np.linalg.eigvalsh(A) < 0))
     assert A @ x == pytest.approx(b)
 
 
-def test_large_sparse_kkt(ldltcheck):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_large_sparse_kkt(ldltcheck, kernel):
     """Without pivoting for stability the solve loses some digits on a large indefinite matrix; one
     step of iterative refinement (Ipopt does it on the whole KKT system) recovers them."""
     rng = np.random.default_rng(7)
     A = kkt(rng, 400, 250, density=0.01)
     b = rng.normal(size=len(A))
     entries = triplets(A, rng)
-    status, neg, x = factor(ldltcheck, *entries, len(A), b)
+    status, neg, x = factor(ldltcheck, *entries, len(A), b, kernel=kernel)
     assert status == "ok"
     assert neg == int(np.sum(np.linalg.eigvalsh(A) < 0))
     assert np.linalg.norm(A @ x - b) <= 1e-5 * np.linalg.norm(b)
-    _, _, dx = factor(ldltcheck, *entries, len(A), b - A @ x)
+    _, _, dx = factor(ldltcheck, *entries, len(A), b - A @ x, kernel=kernel)
     assert np.linalg.norm(A @ (x + dx) - b) <= 1e-11 * np.linalg.norm(b)
+
+
+def block_arrow(rng, blocks, size, border):
+    """Dense symmetric diagonal blocks coupled to a dense border, every diagonal entry of either sign
+    and larger than the rest of its row (so every order has stable 1×1 pivots): the blocks and the
+    border become wide supernodes, whose panels are factorized in blocks, with triangular solves for
+    the rows below and products for the updates."""
+    n = blocks * size + border
+    A = np.zeros((n, n))
+    for k in range(blocks):
+        rows = np.r_[k * size:(k + 1) * size, blocks * size:n]
+        A[np.ix_(rows, rows)] = rng.normal(size=(len(rows), len(rows)))
+    A = (A + A.T) / 2
+    dominance = np.abs(A).sum(axis=1)
+    np.fill_diagonal(A, rng.choice([-1.0, 1.0], n) * (1.5 + rng.random(n)) * dominance)
+    return A
+
+
+@pytest.mark.parametrize("ordering", ["amd", "metis", "auto"])
+def test_wide_supernodes_match_numpy(ldltcheck, ordering):
+    rng = np.random.default_rng(11)
+    A = block_arrow(rng, blocks=4, size=40, border=70)
+    b = rng.normal(size=len(A))
+    words = run_ldltcheck(ldltcheck, *triplets(A, rng), len(A), b, ordering, "supernodal")
+    assert words[0] == "ok"
+    negatives, supernodes, widest = int(words[1]), int(words[3]), int(words[4])
+    x = np.array([float(w) for w in words[5:]])
+    assert widest >= 70 and 0 < supernodes <= 10
+    assert negatives == int(np.sum(np.linalg.eigvalsh(A) < 0))
+    assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
+
+
+def test_automatic_kernel_is_supernodal_on_dense_blocks(ldltcheck):
+    """Blocks that make a factorization of 2e7 multiply-adds get the supernodal kernel."""
+    rng = np.random.default_rng(12)
+    A = block_arrow(rng, blocks=6, size=60, border=200)
+    b = rng.normal(size=len(A))
+    words = run_ldltcheck(ldltcheck, *triplets(A, rng, duplicates=False), len(A), b)
+    assert words[0] == "ok" and int(words[3]) > 0
+    x = np.array([float(w) for w in words[5:]])
+    assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
+
+
+def test_sparse_kkt_gets_the_simplicial_kernel(ldltcheck):
+    """A banded KKT system (a chain's tridiagonal Hessian, constraints on neighbouring pairs) takes
+    few multiply-adds: the automatic kernel is the simplicial one."""
+    rng = np.random.default_rng(7)
+    nx, m = 400, 250
+    H = np.diag(rng.normal(size=nx)) + np.diag(rng.normal(size=nx - 1), 1)
+    J = np.zeros((m, nx))
+    J[np.arange(m), np.arange(m)] = 1.0
+    J[np.arange(m), np.arange(m) + 1] = rng.normal(size=m)
+    A = np.block([[H + np.triu(H, 1).T, J.T], [J, np.zeros((m, m))]])
+    words = run_ldltcheck(ldltcheck, *triplets(A, rng), len(A), np.ones(len(A)))
+    assert words[0] == "ok" and int(words[3]) == 0
 
 
 def test_index_out_of_range_is_refused(ldltcheck):

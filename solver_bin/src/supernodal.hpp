@@ -1,0 +1,69 @@
+// supernodal.hpp - the numeric kernel of the driver's LDL^T: a left-looking supernodal LDL^T
+// with 1x1 pivots in a given static order, its dense parts done by BLAS-3.
+//
+// The KKT systems of coupled trajectory problems end in dense blocks (the vehicles' coupling
+// through their interval pairs): at 100 vehicles most of a factorization's 1e8 flops fall in
+// columns that share their row pattern with their neighbours.  A column-at-a-time kernel such as
+// SuiteSparse LDL runs those at about 1 GFlop/s; grouped into supernodes (runs of columns with one
+// pattern, kept as dense column-major panels) they become matrix products.  The algorithm is
+// the left-looking supernodal Cholesky of CHOLMOD (Y. Chen, T. A. Davis, W. W. Hager
+// and S. Rajamanickam, "Algorithm 887: CHOLMOD", ACM TOMS 35(3), 2008), with D kept apart:
+//   - supernodes: fundamental ones (parent j+1, one column fewer), then relaxed amalgamation of
+//     a supernode into its parent when the explicit zeros this adds stay few (CHOLMOD's rule);
+//   - numeric: for each supernode in order, assemble its columns of A, subtract the updates of
+//     the supernodes below it that reach its rows (each a product L_d D_d L_d^T of a row slice,
+//     by dgemm when large enough to be worth the call, by loops otherwise), then factorize the
+//     panel: a blocked LDL^T without pivoting of its diagonal block, which also gives the rows
+//     below it;
+//   - solves: the forward and backward substitutions over the panels.
+// No library within reach does this: CHOLMOD's supernodal factorization is Cholesky only
+// (positive definite), and the libraries that factorize indefinite matrices pivot (MUMPS) or
+// are not packaged (see the README).
+#pragma once
+#include <vector>
+
+namespace nlsolve {
+
+class SupernodalLDLT {
+ public:
+  // Symbolic analysis of an n x n matrix given by its upper triangle in CSC (column j holds the
+  // rows i <= j, the diagonal included), with the elimination tree (parent, -1 for a root) and
+  // the entries of each column of L below the diagonal (lnz), as SuiteSparse LDL's symbolic
+  // phase computes them.  The order should be a postorder of the tree, so that the supernodes'
+  // columns are contiguous.
+  void analyse(int n, const std::vector<int>& cp, const std::vector<int>& ci, const std::vector<int>& parent,
+               const std::vector<int>& lnz);
+  // Factorizes the matrix with values cx (in the layout of ci); returns the first column whose
+  // pivot is zero or not finite, or n when every pivot is usable.
+  int factor(const std::vector<double>& cx);
+  // The pivots D of the last factorization.
+  const std::vector<double>& pivots() const { return d_; }
+  // Solves L D L^T x = b in place (in the analysed order).
+  void solve(double* x) const;
+  // Supernodes and stored entries (explicit zeros included) of the current analysis.
+  int supernodes() const { return static_cast<int>(first_.size()) - 1; }
+  int widest() const;
+  long stored_entries() const { return value_start_.empty() ? 0 : value_start_.back(); }
+
+ private:
+  void update(int d, int s, double* panel, int rows_s);
+  int factor_panel(int s, double* panel);
+
+  int n_ = 0;
+  std::vector<int> first_;         // supernode s holds columns first_[s] .. first_[s+1]-1
+  std::vector<int> super_;         // supernode of each column
+  std::vector<int> row_start_;     // rows of s: row_index_[row_start_[s] .. row_start_[s+1]), its
+  std::vector<int> row_index_;     //   own columns first, then the rows below them, ascending
+  std::vector<long> value_start_;  // panel of s: rows x columns, column-major, at value_start_[s]
+  std::vector<int> entry_start_;   // entries of A in the columns of s: entry_[entry_start_[s] ..
+  std::vector<int> entry_;         //   entry_start_[s+1]) index cx, entry_offset_ gives their
+  std::vector<int> entry_offset_;  //   place in the panel
+  std::vector<double> values_;     // the panels: L below the diagonal, D on it
+  std::vector<double> d_;          // pivots, by column
+  // scratch of factor()
+  std::vector<int> map_, head_, next_, cursor_, relative_;
+  std::vector<double> scaled_, product_;
+  mutable std::vector<double> solve_below_;  // scratch of solve()
+};
+
+}  // namespace nlsolve
