@@ -16,7 +16,7 @@ constexpr long kGemmMin = 4096;
 
 // Rows below a block from which they are found by a triangular solve rather than rank-1 updates.
 constexpr int kTall = 32;
-// Panels at least this wide are solved with by dtrsv and dgemv.
+// Panels at least this wide are solved by dtrsv and dgemv.
 constexpr int kSolveBlas = 16;
 
 // Relaxed amalgamation: a supernode joins its parent while the explicit zeros this creates stay

@@ -33,6 +33,13 @@ REF_FAILS_BUT = {
                   "constraint value as an evaluation error, Ipopt backtracks and reaches 5.9330033, the "
                   "stated optimum 5.93300252 (checked below)", {0}),
 }
+# Reference solves that succeed, where MUMPS's path turns on last-bit rounding of the system BLAS
+# (Debian's reference BLAS, or OpenBLAS, which solver_bin/setup.sh installs and Debian then makes the
+# system's libblas.so.3): the other ends allowed there, and the reason.  They must solve with ldlt.
+BLAS_DEPENDENT = {
+    "ex2_1_8.nl": ("with the reference BLAS MUMPS solves it (59 iterations, 15638.99989); with OpenBLAS its "
+                   "restoration phase fails at iteration 44; ldlt solves it in 29 iterations (tested below)", {501}),
+}
 WALL = {"binary/cresc132.nl": 20}
 
 
@@ -76,6 +83,16 @@ def test_corpus_solve(driver, entry, tmp_path):
         if sol.solve_result_num == 0 and entry.get("known_optimum"):
             assert st["objective"] == pytest.approx(entry["known_optimum"]["value"], rel=1e-6), reason
         return
+    if sol.solve_result_num in BLAS_DEPENDENT.get(key, ("", set()))[1]:
+        return
     assert sol.solve_result_num < 100, f"{key}: {sol.message}"
     reason, rtol = DIFFERENT_END.get(key, ("", 1e-6))
     assert st["objective"] == pytest.approx(ref["objective"], rel=rtol, abs=1e-7), f"{key} {reason}"
+
+
+@pytest.mark.parametrize("name", sorted(BLAS_DEPENDENT))
+def test_blas_dependent_file_solves_with_ldlt(driver, name, tmp_path):
+    entry = next(e for e in ENTRIES if e["name"] == name and e.get("dir", ".") == ".")
+    st, sol = solve(driver, corpus_path(entry), tmp_path, "max_iter=3000", "linear_solver=ldlt")
+    assert sol.solve_result_num == 0, sol.message
+    assert st["objective"] == pytest.approx(entry["casadi"]["ipopt"]["objective"], rel=1e-6)
