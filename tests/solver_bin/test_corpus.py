@@ -92,7 +92,10 @@ def test_corpus_solve(driver, entry, tmp_path):
 
 @pytest.mark.parametrize("name", sorted(BLAS_DEPENDENT))
 def test_blas_dependent_file_solves_with_ldlt(driver, name, tmp_path):
-    entry = next(e for e in ENTRIES if e["name"] == name and e.get("dir", ".") == ".")
+    entries = [e for e in ENTRIES if e["name"] == name and e.get("dir", ".") == "."]
+    if not entries:
+        pytest.skip("corpus not found")
+    entry = entries[0]
     st, sol = solve(driver, corpus_path(entry), tmp_path, "max_iter=3000", "linear_solver=ldlt")
     assert sol.solve_result_num == 0, sol.message
     assert st["objective"] == pytest.approx(entry["casadi"]["ipopt"]["objective"], rel=1e-6)
