@@ -40,10 +40,9 @@ class SupernodalLDLT {
   const std::vector<double>& pivots() const { return d_; }
   // Solves L D L^T x = b in place (in the analysed order).
   void solve(double* x) const;
-  // Supernodes and stored entries (explicit zeros included) of the current analysis.
+  // Supernodes of the current analysis, and the columns of the widest.
   int supernodes() const { return static_cast<int>(first_.size()) - 1; }
   int widest() const;
-  long stored_entries() const { return value_start_.empty() ? 0 : value_start_.back(); }
 
  private:
   void update(int d, int s, double* panel, int rows_s);
