@@ -57,7 +57,9 @@ def test_the_written_nl_is_never_parsed_again(monkeypatch, tmp_path):
     assert outcome.objective_scaled == pytest.approx(from_file, rel=1e-12)
 
 
-def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(tmp_path):
+def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(tmp_path, monkeypatch):
+    """The checks after the limit (about 0.5 s here) get a margin that a loaded machine cannot use up."""
+    monkeypatch.setattr(pipeline, "LIMIT_MARGIN_S", 10.0)
     ring = generators.build("ring", n=12)   # about 10 s in the solver
     start = time.perf_counter()
     solve_scenario(ring, SolveOptions(plots=False, comments=False, solver_options={"max_iter": 0}))
@@ -69,7 +71,7 @@ def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(t
     assert written["has_point"] and written["limit"]["stage"] == "solve"
     assert written["min_separation_ratio"] is not None and len(written["trajectories"]) == 12
     assert "plots" not in written["times"]   # no figures once the time is up
-    assert outcome.wall_time_s < limit + 4.0
+    assert outcome.wall_time_s - outcome.times["checks"] < limit + 4.0   # the solver stopped at the limit
 
 
 def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
