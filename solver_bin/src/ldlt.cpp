@@ -1,5 +1,6 @@
 // ldlt.cpp - sparse LDL^T with a zero-diagonal-aware AMD or METIS order (see ldlt.hpp).
 #include "ldlt.hpp"
+#include "stopwatch.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,8 +16,13 @@ namespace nlsolve {
 namespace {
 // Passes of symmetric Ruiz equilibration before each factorization.
 constexpr int kRuizPasses = 1;
-// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished.
-constexpr int kMaxReorders = 20;
+// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished. Each
+// costs an order and a factorization, and where a re-order does not help, the next one seldom
+// does: in the KKT systems of 100 vehicles, 20 allowed re-orders were all spent in Ipopt's first
+// factorization, each moving the zero pivot to another node (same iterations without them, 1.7 s
+// less ordering in one solve).
+constexpr int kMaxReorders = 2;
+
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
 // the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel
 // saves (Table I: under 1e6; crossing traffic of 50, 3.5e6: 1.2x the time), above it the dense
@@ -282,6 +288,7 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 // the order is kept): the matrix is then singular whatever the order, and each such node, placed
 // last, fills L (Table I case 3: 20 re-orders in one factorization took nnz(L) from 27k to 276k).
 bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
+  const Stopwatch watch(order_seconds_);
   std::vector<int> previous;
   previous.swap(perm_);
   const bool reorder = !previous.empty();

@@ -60,8 +60,10 @@ class SparseLDLT {
   void solve(double* b) const;
   // Entries of L of the current order (for statistics and tests).
   long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
-  // Orders chosen so far (the first, and every re-order).
+  // Orders chosen so far (the first, and every re-order), and the wall seconds they took
+  // (ordering, symbolic analysis and supernode set-up).
   long orders() const { return orders_; }
+  double order_seconds() const { return order_seconds_; }
   // Supernodes of the current order, and the columns of the widest.
   int supernodes() const { return supernodal_.supernodes(); }
   int widest_supernode() const { return supernodal_.widest(); }
@@ -97,6 +99,7 @@ class SparseLDLT {
   int rank_ = 0;
   int reorders_ = 0;
   long orders_ = 0;
+  double order_seconds_ = 0.0;
   int unmatched_ = 0;                     // zero-diagonal nodes without a partner in a METIS order
   int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
   Ordering ordering_ = Ordering::amd;

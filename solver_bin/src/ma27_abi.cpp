@@ -6,6 +6,7 @@
 
 #include "HSLLoader.h"
 #include "ldlt.hpp"
+#include "stopwatch.hpp"
 
 namespace nlsolve {
 
@@ -67,8 +68,14 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   iw[0] = ikeep[0];
   *maxfrt = 1;
   const long orders = f->orders();
-  SparseLDLT::Status st = f->factor(a);
+  const double order_seconds = f->order_seconds();
+  SparseLDLT::Status st;
+  {
+    const Stopwatch watch(g_stats.factor_seconds);
+    st = f->factor(a);
+  }
   g_stats.orders += f->orders() - orders;
+  g_stats.order_seconds += f->order_seconds() - order_seconds;
   ++g_stats.factorizations;
   g_stats.singular += st != SparseLDLT::Status::ok;
   g_stats.factor_entries = f->factor_entries();
@@ -81,7 +88,11 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
 
 void ldlt_ma27cd(ipfint* n, double* a, ipfint* la, ipfint* iw, ipfint* liw, double* w, ipfint* maxfrt, double* rhs,
                  ipfint* iw1, ipfint* nsteps, ipfint* icntl, double* cntl) {
-  if (const SparseLDLT* f = lookup(iw[0])) f->solve(rhs);
+  const SparseLDLT* f = lookup(iw[0]);
+  if (!f) return;
+  const Stopwatch watch(g_stats.solve_seconds);
+  ++g_stats.solves;
+  f->solve(rhs);
 }
 
 }  // namespace

@@ -15,6 +15,10 @@ struct LdltStats {
   long factorizations = 0;   // MA27BD calls
   long singular = 0;         // of which reported singular
   long orders = 0;           // orders chosen (symbolic analyses) during them
+  long solves = 0;           // MA27CD calls
+  double factor_seconds = 0.0;  // wall seconds in MA27BD, orders included
+  double order_seconds = 0.0;   // of which choosing orders
+  double solve_seconds = 0.0;   // wall seconds in MA27CD
   long factor_entries = 0;   // nnz(L) of the last factor
   const char* ordering = "";  // "amd" or "metis": what the last factor's order came from
   const char* kernel = "";    // "simplicial" or "supernodal": the last factor's numeric kernel

@@ -202,7 +202,9 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
   LdltStats ls = ldlt_stats();
   if (ls.factorizations > 0)
     os << ", \"ldlt_factorizations\": " << ls.factorizations << ", \"ldlt_singular\": " << ls.singular
-       << ", \"ldlt_orders\": " << ls.orders
+       << ", \"ldlt_orders\": " << ls.orders << ", \"ldlt_solves\": " << ls.solves
+       << ", \"ldlt_factor_s\": " << ls.factor_seconds << ", \"ldlt_order_s\": " << ls.order_seconds
+       << ", \"ldlt_solve_s\": " << ls.solve_seconds
        << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_ordering\": \"" << ls.ordering << "\""
        << ", \"ldlt_kernel\": \"" << ls.kernel << "\"";
   os << "}\n";

@@ -228,6 +228,8 @@ def test_classic_optimum_with_ldlt(driver, tmp_path, prob):
     st, sol = solve(driver, FIXTURES / f"{prob.name}.nl", tmp_path, "tol=1e-10", "linear_solver=ldlt")
     assert sol.solve_result_num == 0, sol.message
     assert st["objective"] == pytest.approx(prob.f_star, rel=prob.rtol, abs=1e-6)
+    assert st["ldlt_factorizations"] >= st["iterations"] and st["ldlt_solves"] >= st["iterations"]
+    assert 0.0 <= st["ldlt_order_s"] <= st["ldlt_factor_s"] and st["ldlt_solve_s"] > 0.0
 
 
 def test_ldlt_is_announced_and_used(driver, tmp_path):
