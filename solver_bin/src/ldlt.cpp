@@ -16,12 +16,15 @@ namespace nlsolve {
 namespace {
 // Passes of symmetric Ruiz equilibration before each factorization.
 constexpr int kRuizPasses = 1;
-// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished. Each
-// costs an order and a factorization, and where a re-order does not help, the next one seldom
-// does: in the KKT systems of 100 vehicles, 20 allowed re-orders were all spent in Ipopt's first
-// factorization, each moving the zero pivot to another node (same iterations without them, 1.7 s
-// less ordering in one solve).
-constexpr int kMaxReorders = 2;
+// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished, and
+// from how many rows on the fewer of kMaxReordersLarge. Small systems re-order cheaply, and Table I
+// takes its iterations with them; from tens of thousands of rows an order costs two factorizations,
+// and in the KKT systems of many vehicles each re-order only moved the zero pivot to another node
+// (crossing traffic of 100, first round: all 20 spent in Ipopt's first factorization, 4 s of 12,
+// and the same 194 iterations with 2).
+constexpr int kMaxReorders = 20;
+constexpr int kMaxReordersLarge = 2;
+constexpr int kLargeRows = 20000;
 
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
 // the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel
@@ -498,7 +501,8 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
   }
   int bad = -1;
   Status st = numeric(val, bad);
-  while (st == Status::singular && !zero_diag_[bad] && reorders_ < kMaxReorders) {
+  const int allowed = n_ < kLargeRows ? kMaxReorders : kMaxReordersLarge;
+  while (st == Status::singular && !zero_diag_[bad] && reorders_ < allowed) {
     ++reorders_;
     std::vector<char> zero = zero_diag_;
     zero[bad] = 1;

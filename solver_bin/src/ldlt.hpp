@@ -23,7 +23,7 @@
 //   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
 //     matrix and asks again.  When the pivot belongs to a node that had a non-zero diagonal
 //     when the order was chosen, the order is first recomputed with that node treated as a
-//     zero-diagonal one (at most kMaxReorders times per pattern).
+//     zero-diagonal one (at most kMaxReorders times per pattern, fewer for large ones).
 #pragma once
 #include <vector>
 
