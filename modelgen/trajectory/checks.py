@@ -317,11 +317,16 @@ def reintegrate(tr: Trajectory, rtol: float = 1e-9) -> dict[str, Any]:
     u_hi = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in model.control_names])
     x = tr.X[:, 0].astype(float)
     t_bounds = tr.t0 + grid.bounds * tr.T
+    to_coefficients = np.linalg.inv(chebyshev.chebvander(grid.tau, grid.nc - 1)).T
+    slots = np.arange(grid.n_colloc).reshape(grid.n_el, grid.nc)
     for e in range(grid.n_el):
+        coefficients = (tr.U[:, slots[e]] @ to_coefficients).T   # the element's control polynomials
+        lo, hi = grid.bounds[e], grid.bounds[e + 1]
 
-        def rhs_e(t: float, state: np.ndarray, e: int = e) -> np.ndarray:
-            s = np.clip((t - tr.t0) / tr.T, grid.bounds[e], grid.bounds[e + 1] - 1e-12)
-            u = np.clip(tr.U @ grid.control_matrix(np.array([s]))[0], u_lo, u_hi)
+        def rhs_e(t: float, state: np.ndarray, coefficients: np.ndarray = coefficients,
+                  lo: float = lo, hi: float = hi) -> np.ndarray:
+            s = min(max((t - tr.t0) / tr.T, lo), hi)
+            u = np.clip(chebyshev.chebval(2.0 * (s - lo) / (hi - lo) - 1.0, coefficients), u_lo, u_hi)
             return np.array(model.dynamics(state, u, tr.params), dtype=float)
 
         sol = solve_ivp(rhs_e, (t_bounds[e], t_bounds[e + 1]), x, rtol=rtol, atol=1e-9 * (1 + np.abs(x)), method="DOP853")
