@@ -2,10 +2,12 @@
 in the default setting (avoidance in rounds, certified; evaluation points refined) or any other.
 
     python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100] [--seed 0]
-                                 [--timeout 300] [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
-                                 [--option KEY=VALUE ...] [--out DIR] [--smoke]
+                                 [--ring-initial potential|straight] [--timeout 300]
+                                 [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
+                                 [--initial-margin M0] [--margin M] [--option KEY=VALUE ...] [--out DIR] [--smoke]
 
-Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
+Rings start from potential fields by default (``--ring-initial``): their straight lines all meet
+at the centre at the same time. Crossing traffic starts from straight lines. Per case: variables and constraints of the final NLP, rounds, interval pairs in the NLP / certified
 outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
 (factorizations and back-solves, from Ipopt's timing statistics, ``print_timing_statistics=yes``),
 pipeline seconds (build + write + solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
@@ -42,10 +44,14 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--crossing", type=int, nargs="*", default=[10, 20, 30, 50, 100],
                         help="vehicles of the crossing-traffic cases")
     parser.add_argument("--seed", type=int, default=0, help="seed of the crossing traffic")
+    parser.add_argument("--ring-initial", choices=("potential", "straight"), default="potential",
+                        help="the rings' initial guess (their straight lines all meet at the centre at once)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit per case, seconds")
     parser.add_argument("--paper", action="store_true", help="the paper's setting (all pairs, no refinement)")
     parser.add_argument("--avoidance", choices=AVOIDANCE_MODES, help="override the avoidance mode")
     parser.add_argument("--eval-states", choices=EVAL_STATES, help="override the evaluation-point states")
+    parser.add_argument("--initial-margin", type=float, help="override the avoidance margin of the initial guess")
+    parser.add_argument("--margin", type=float, help="override the avoidance margin of the solutions, in separations")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="a solver option for every case, e.g. linear_solver=mumps")
     parser.add_argument("--out", type=Path, metavar="DIR",
@@ -61,6 +67,10 @@ def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
     """The case's ``results.json`` content; an error that stops the case is a result with status ``error``."""
     if args.eval_states:
         scenario = replace(scenario, discretisation=replace(scenario.discretisation, eval_states=args.eval_states))
+    if args.initial_margin:
+        scenario = replace(scenario, avoidance=replace(scenario.avoidance, initial_margin=args.initial_margin))
+    if args.margin:
+        scenario = replace(scenario, avoidance=replace(scenario.avoidance, margin=args.margin))
     folder = args.out / scenario.name if args.out else None
     if folder:
         folder.mkdir(parents=True, exist_ok=True)
@@ -143,8 +153,8 @@ def main() -> None:
     args = parse_arguments()
     setting = "the paper's setting" if args.paper else f"avoidance {args.avoidance or 'as the scenario says'}"
     print(f"each case limited to {args.timeout:g} s; {setting}" + "".join(f"; {o}" for o in args.option))
-    results = (family("rings swapping sides (7 evaluation points)", "ring", args.rings,
-                      lambda n: build("ring", n=n), args)
+    results = (family(f"rings swapping sides (7 evaluation points; initial guess: {args.ring_initial})", "ring",
+                      args.rings, lambda n: build("ring", n=n, initial=args.ring_initial), args)
                + family(f"crossing traffic, seed {args.seed} (7 evaluation points)", "crossing", args.crossing,
                         lambda n: build("crossing", n=n, seed=args.seed), args))
     fast = [n for n, result in results if certified(result) and number(result.get("wall_time_s")) < MINUTE]

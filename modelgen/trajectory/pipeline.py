@@ -81,6 +81,7 @@ class Plan:
 
     scenario: Scenario
     rounds: bool
+    initial_margin: float
     margin: float
     max_rounds: int
     refine: bool
@@ -94,8 +95,8 @@ class Plan:
         mode = "all" if options.paper else (options.avoidance or sc.avoidance.mode)
         refine_on = not options.paper and (sc.refinement.enabled if options.refine is None else options.refine)
         several = sc.separation is not None and len(sc.vehicles) > 1
-        return cls(sc, mode == "rounds" and several, sc.avoidance.margin, sc.avoidance.max_rounds,
-                   refine_on, sc.refinement.max_passes)
+        return cls(sc, mode == "rounds" and several, sc.avoidance.initial_margin, sc.avoidance.margin,
+                   sc.avoidance.max_rounds, refine_on, sc.refinement.max_passes)
 
     @property
     def mode(self) -> str:
@@ -343,7 +344,7 @@ class _Case:
         eval_s, pairs = None, None
         if self.plan.rounds and sc.separation and len(sc.vehicles) > 1:
             skeleton = self.timed("build", lambda: problem.build(sc, pairs=np.zeros((0, 4))), _build_line)
-            pairs = rounds.near_pairs(skeleton, guesses, rounds.candidates(skeleton), self.plan.margin)
+            pairs = rounds.near_pairs(skeleton, guesses, rounds.candidates(skeleton), self.plan.initial_margin)
         previous: tuple[problem.Problem, Result] | None = None
         unrefined: tuple[problem.Problem, Result, list[Trajectory]] | None = None
         trajs = guesses

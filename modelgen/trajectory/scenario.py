@@ -75,10 +75,15 @@ class Discretisation:
 
 @dataclass(frozen=True)
 class AvoidanceSpec:
-    """How the pairwise avoidance enters the NLP: all interval pairs (the paper's), or in rounds."""
+    """How the pairwise avoidance enters the NLP: all interval pairs (the paper's), or in rounds.
+
+    ``initial_margin`` picks the first round's interval pairs from the initial guess, ``margin``
+    those each solution brings near (separations): a guess is further from the answer than a solution.
+    """
 
     mode: str = "rounds"
-    margin: float = 2.0
+    initial_margin: float = 2.0
+    margin: float = 1.3
     max_rounds: int = 12
 
 
@@ -252,8 +257,9 @@ def parse(raw: dict, source: str, stem: str) -> Scenario:
 
 def _avoidance(r: _Reader, raw: dict) -> AvoidanceSpec:
     w, default = "avoidance", AvoidanceSpec()
-    r.unknown(raw, {"mode", "margin", "max_rounds"}, w)
+    r.unknown(raw, {"mode", "initial_margin", "margin", "max_rounds"}, w)
     return AvoidanceSpec(mode=r.choice(raw, "mode", w, AVOIDANCE_MODES, default.mode),
+                         initial_margin=r.number(raw, "initial_margin", w, default.initial_margin, positive=True),
                          margin=r.number(raw, "margin", w, default.margin, positive=True),
                          max_rounds=r.integer(raw, "max_rounds", w, default.max_rounds, 1))
 

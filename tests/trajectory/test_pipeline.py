@@ -60,11 +60,11 @@ def test_the_written_nl_is_never_parsed_again(monkeypatch, tmp_path):
 def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(tmp_path, monkeypatch):
     """The checks after the limit (about 0.5 s here) get a margin that a loaded machine cannot use up."""
     monkeypatch.setattr(pipeline, "LIMIT_MARGIN_S", 10.0)
-    ring = generators.build("ring", n=12)   # about 10 s in the solver
+    ring = generators.build("ring", n=12)   # every interval pair, one solve: about 25 s in the solver
     start = time.perf_counter()
-    solve_scenario(ring, SolveOptions(plots=False, comments=False, solver_options={"max_iter": 0}))
+    solve_scenario(ring, SolveOptions(plots=False, comments=False, paper=True, solver_options={"max_iter": 0}))
     limit = 2 * (time.perf_counter() - start) + 1.0   # past the build and write, well before the optimum
-    options = SolveOptions(out_dir=tmp_path, time_limit=limit, comments=False)
+    options = SolveOptions(out_dir=tmp_path, time_limit=limit, comments=False, paper=True)
     outcome = solve_scenario(ring, options)
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and written["solve_result_num"] == 402
@@ -151,7 +151,7 @@ def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
     from modelgen.trajectory import scenario as schema
 
     sc = schema.load("table1_case2")
-    sc = replace(sc, avoidance=replace(sc.avoidance, margin=1e-9))
+    sc = replace(sc, avoidance=replace(sc.avoidance, initial_margin=1e-9, margin=1e-9))
     outcome = solve_scenario(sc, SolveOptions(out_dir=tmp_path, plots=False, refine=False))
     rounds = outcome.to_json()["rounds"]
     assert rounds[0]["pairs_in_nlp"] == 0 and len(rounds) >= 2

@@ -44,6 +44,14 @@ def _base():
     }
 
 
+def test_the_two_avoidance_margins_are_read_apart():
+    raw = _base()
+    assert sc.parse(raw, "test.toml", "test").avoidance == sc.AvoidanceSpec("rounds", 2.0, 1.3, 12)
+    raw["avoidance"] = {"initial_margin": 3.0, "margin": 1.1}
+    read = sc.parse(raw, "test.toml", "test").avoidance
+    assert (read.initial_margin, read.margin) == (3.0, 1.1)
+
+
 @pytest.mark.parametrize("edit, field", [
     (lambda r: r["vehicles"][1]["goal"].update(z=1.0), "vehicles[1].goal.z"),
     (lambda r: r["vehicles"][0].update(model="blimp"), "vehicles[0].model"),
@@ -60,6 +68,7 @@ def _base():
     (lambda r: r.update(obstacles=[{"shape": "disk", "center": [0, 0], "radius": 1, "time": [5, 1]}]), "obstacles[0].time"),
     (lambda r: r.update(obstacles=[{"shape": "box", "axes": ["x", "q"], "center": [0, 0], "half_widths": [1, 1]}]), "obstacles[0].axes"),
     (lambda r: r.update(initial={"method": "magic"}), "initial.method"),
+    (lambda r: r.update(avoidance={"initial_margin": 0}), "avoidance.initial_margin"),
 ])
 def test_validation_names_the_bad_field(edit, field):
     raw = _base()
