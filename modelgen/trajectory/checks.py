@@ -38,7 +38,7 @@ def poly_positions(tr: Trajectory, t: np.ndarray, axes: tuple[str, ...]) -> np.n
     """``tr.poly_positions`` element by element from Chebyshev coefficients: the same polynomials,
     several times faster on many points than the dense barycentric matrix over all nodes."""
     grid = tr.grid
-    to_coefficients = np.linalg.inv(chebyshev.chebvander(grid.tau, grid.nc - 1)).T
+    to_coefficients = _to_chebyshev(grid.tau)
     rows = tr.X[tr.axis_rows(axes)]
     s = tr.s_of(t)
     element = element_of(grid.bounds, s)
@@ -49,6 +49,11 @@ def poly_positions(tr: Trajectory, t: np.ndarray, axes: tuple[str, ...]) -> np.n
         local = chebyshev.chebvander(2.0 * (s[mine] - lo) / (hi - lo) - 1.0, grid.nc - 1)
         out[:, mine] = (rows[:, grid.elem_nodes[e]] @ to_coefficients) @ local.T
     return out
+
+
+def _to_chebyshev(tau: np.ndarray) -> np.ndarray:
+    """The matrix taking an element's values at the nodes ``tau`` (on the right) to Chebyshev coefficients."""
+    return np.linalg.inv(chebyshev.chebvander(tau, len(tau) - 1)).T
 
 
 def _positions(tr: Trajectory, t: np.ndarray, axes: tuple[str, ...], kind: str) -> np.ndarray:
@@ -317,7 +322,7 @@ def reintegrate(tr: Trajectory, rtol: float = 1e-9) -> dict[str, Any]:
     u_hi = np.array([limits.get(n, (-np.inf, np.inf))[1] for n in model.control_names])
     x = tr.X[:, 0].astype(float)
     t_bounds = tr.t0 + grid.bounds * tr.T
-    to_coefficients = np.linalg.inv(chebyshev.chebvander(grid.tau, grid.nc - 1)).T
+    to_coefficients = _to_chebyshev(grid.tau)
     slots = np.arange(grid.n_colloc).reshape(grid.n_el, grid.nc)
     for e in range(grid.n_el):
         coefficients = (tr.U[:, slots[e]] @ to_coefficients).T   # the element's control polynomials
