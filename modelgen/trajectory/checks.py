@@ -8,11 +8,16 @@ evaluation points (what the paper's Theorem guarantees) and for the collocation 
 
 The dense grid: every vehicle owns its evaluation times plus ``points_per_interval`` equally spaced
 times strictly inside each of its evaluation intervals (:func:`vehicle_times`), so the grid follows
-non-uniform, refined evaluation points. Every vehicle is evaluated once at each owned time (of any
-vehicle) at which it exists, in blocks of owners to bound memory, and each pair is gauged on the
-times owned by its two vehicles: that already puts ``points_per_interval`` samples inside every
-interval of both, at a cost per pair independent of the number of vehicles. Each pair's sampled
-minimum is then polished on a finer grid between its neighbouring samples.
+non-uniform, refined evaluation points. Each pair is gauged on the times owned by its two vehicles
+(in chunks of pairs, to bound memory): that already puts ``points_per_interval`` samples inside
+every interval of both, at a cost per pair independent of the number of vehicles. Each pair's
+sampled minimum is then polished on a finer grid between its neighbouring samples.
+
+Refinement only needs the pairs that come closer than its threshold. For it, the polynomials are
+first bounded piece by piece (each element's polynomial re-expanded on ``BOX_PIECES`` parts, each
+part boxed by its Chebyshev coefficients), and a pair whose boxes, wherever their time windows
+overlap, stay at least the threshold apart is not sampled: none of its samples could fall below
+it (crossing traffic of 100: about one pair in ten is sampled).
 """
 from __future__ import annotations
 
@@ -30,34 +35,69 @@ from modelgen.trajectory.solution import Trajectory
 
 INTERPOLANTS = ("segment", "poly")
 POINTS_PER_INTERVAL = 50
-SAMPLE_BUDGET = 1_000_000  # gauge samples (vehicle × owned time) held at once by the pairwise checks
+SAMPLE_BUDGET = 1_000_000  # gauge samples (pair × sample time) held at once by the pairwise checks
 POLISH_POINTS = 41
+BOX_PIECES = 8  # parts per element whose polynomial boxes rule out far pairs before sampling
 
 
-def poly_positions(tr: Trajectory, t: np.ndarray, axes: tuple[str, ...]) -> np.ndarray:
-    """``tr.poly_positions`` element by element from Chebyshev coefficients: the same polynomials,
-    several times faster on many points than the dense barycentric matrix over all nodes."""
-    grid = tr.grid
-    to_coefficients = _to_chebyshev(grid.tau)
-    rows = tr.X[tr.axis_rows(axes)]
-    s = tr.s_of(t)
-    element = element_of(grid.bounds, s)
-    out = np.empty((len(axes), len(s)))
-    for e in range(grid.n_el):
-        mine = element == e
-        lo, hi = grid.bounds[e], grid.bounds[e + 1]
-        local = chebyshev.chebvander(2.0 * (s[mine] - lo) / (hi - lo) - 1.0, grid.nc - 1)
-        out[:, mine] = (rows[:, grid.elem_nodes[e]] @ to_coefficients) @ local.T
-    return out
+class Interpolant:
+    """One trajectory's interpolant of some state rows, prepared once and evaluated at many times.
+
+    ``segment``: the straight segments between evaluation points, linear in time. ``poly``: the
+    collocation polynomials from each element's Chebyshev coefficients, the same polynomials as
+    ``Trajectory.poly_positions`` and many times faster on many points than its dense barycentric
+    matrix over all nodes. Times outside the horizon clamp to its ends, as the trajectory's own do.
+    ``windows`` (pieces × 2) and ``boxes`` (low, high: rows × pieces) bound the interpolant piece
+    by piece (evaluation intervals, or elements), in time and in space.
+    """
+
+    def __init__(self, tr: Trajectory, axes: tuple[str, ...], kind: str):
+        self.kind, self.t0, self.T, self.rows = kind, tr.t0, tr.T, len(axes)
+        rows = tr.X[tr.axis_rows(axes)]
+        grid = tr.grid
+        self.bounds = grid.bounds
+        if kind == "segment":
+            self.eval_times = tr.eval_times
+            self.points = rows @ grid.state_matrix(tr.eval_fractions).T
+            ends = np.stack([self.points[:, :-1], self.points[:, 1:]])
+            self.windows = np.column_stack([self.eval_times[:-1], self.eval_times[1:]])
+            self.boxes = ends.min(axis=0), ends.max(axis=0)
+        else:
+            self.coefficients = rows[:, grid.elem_nodes] @ _to_chebyshev(grid.tau)   # dims × elements × nc
+            self.windows, self.boxes = self._piece_bounds(grid, BOX_PIECES)
+
+    def _piece_bounds(self, grid: Any, pieces: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """Each element cut into ``pieces`` equal parts, each part's polynomial re-expanded in
+        Chebyshev polynomials of its own (exact: it is interpolated at as many points as its
+        degree allows), then bounded by ``|c_0| ± Σ_k |c_k|``, since ``|T_k| ≤ 1`` there."""
+        nc = self.coefficients.shape[2]
+        u = np.cos(np.pi * np.arange(nc) / max(nc - 1, 1))
+        edges = np.linspace(-1.0, 1.0, pieces + 1)
+        x = edges[:-1, None] + np.diff(edges)[:, None] * (u[None, :] + 1.0) / 2.0          # pieces × nc
+        values = self.coefficients @ chebyshev.chebvander(x.ravel(), nc - 1).T            # dims × elements × (pieces·nc)
+        local = values.reshape(self.rows, -1, nc) @ _to_chebyshev(u)                      # dims × (elements·pieces) × nc
+        reach = np.abs(local[:, :, 1:]).sum(axis=2)
+        s = grid.bounds[:-1, None] + np.diff(grid.bounds)[:, None] * (edges[None, :] + 1.0) / 2.0   # elements × (pieces+1)
+        windows = self.t0 + self.T * np.column_stack([s[:, :-1].ravel(), s[:, 1:].ravel()])
+        return windows, (local[:, :, 0] - reach, local[:, :, 0] + reach)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """The interpolated rows at times ``t`` (rows × len(t))."""
+        t = np.asarray(t, float)
+        if self.kind == "segment":
+            return np.array([np.interp(t, self.eval_times, p) for p in self.points])
+        s = np.clip((t - self.t0) / self.T, 0.0, 1.0)
+        element = element_of(self.bounds, s)
+        lo, hi = self.bounds[element], self.bounds[element + 1]
+        rows, elements, nc = self.coefficients.shape
+        basis = chebyshev.chebvander(2.0 * (s - lo) / (hi - lo) - 1.0, nc - 1)
+        every = (self.coefficients.reshape(-1, nc) @ basis.T).reshape(rows, elements, -1)   # each element's polynomial everywhere
+        return np.take_along_axis(every, element[None, None, :], axis=1)[:, 0]
 
 
 def _to_chebyshev(tau: np.ndarray) -> np.ndarray:
     """The matrix taking an element's values at the nodes ``tau`` (on the right) to Chebyshev coefficients."""
     return np.linalg.inv(chebyshev.chebvander(tau, len(tau) - 1)).T
-
-
-def _positions(tr: Trajectory, t: np.ndarray, axes: tuple[str, ...], kind: str) -> np.ndarray:
-    return tr.segment_positions(t, axes) if kind == "segment" else poly_positions(tr, t, axes)
 
 
 def zone_shape(spec: SeparationSpec) -> Ball | Polytope:
@@ -91,73 +131,126 @@ def _leading_gauge(shape: Ball | Polytope, difference: np.ndarray) -> np.ndarray
     return gauge
 
 
-def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, kinds: tuple[str, ...],
-                 points_per_interval: int) -> Iterator[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]]:
-    """Per block of owner vehicles: the owners, their times and every vehicle's gauge ratio there.
+def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, interpolants: dict[str, list[Interpolant]],
+                 first: np.ndarray, second: np.ndarray, points_per_interval: int
+                 ) -> Iterator[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]]:
+    """Per chunk of the pairs ``(first, second)``: their rows, their sample times and the gauge ratios there.
 
-    Yields ``owners`` (B), ``times`` (B × M, each owner's :func:`vehicle_times`, padded by repeating
-    its last time) and, per interpolant, ``ratios`` (N × B × M): the zone gauge of
-    ``r_v(t) − r_owner(t)`` for every vehicle ``v``, infinite where ``v`` does not exist or is the
-    owner. A vehicle is evaluated only at the times it exists.
+    A pair's samples are the :func:`vehicle_times` of both of its vehicles (each padded by
+    repeating its last time). Yields ``rows`` (C, indices into the pairs), ``times`` (C × 2M) and,
+    per interpolant, ``ratios`` (C × 2M): the zone gauge of ``r_first(t) − r_second(t)``, infinite
+    where the two do not both exist. Each vehicle is evaluated at its own times once, and at the
+    other vehicle's times pair by pair.
     """
     shape = zone_shape(spec)
     owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
     width = max(len(t) for t in owned)
     padded = np.array([np.pad(t, (0, width - len(t)), mode="edge") for t in owned])
-    count, dims = len(trajs), len(spec.axes)
-    block = max(1, SAMPLE_BUDGET // (count * width))
-    for start in range(0, count, block):
-        owners = np.arange(start, min(count, start + block))
-        flat = padded[owners].ravel()
-        alive = np.array([tr.exists(flat) for tr in trajs])
-        apart = alive.reshape(count, len(owners), width).copy()
-        apart[owners, np.arange(len(owners))] = False
+    own = {kind: np.array([curve(t) for curve, t in zip(curves, padded)]) for kind, curves in interpolants.items()}
+    start_times = np.array([tr.t0 for tr in trajs]) - 1e-9
+    end_times = np.array([tr.tf for tr in trajs]) + 1e-9
+    chunk = max(1, SAMPLE_BUDGET // (2 * width))
+    for begin in range(0, len(first), chunk):
+        rows = np.arange(begin, min(len(first), begin + chunk))
+        a, b = first[rows], second[rows]
+        times = np.concatenate([padded[a], padded[b]], axis=1)
+        alive = ((times >= np.maximum(start_times[a], start_times[b])[:, None])
+                 & (times <= np.minimum(end_times[a], end_times[b])[:, None]))
         ratios = {}
-        for kind in kinds:
-            positions = np.full((count, dims, len(flat)), np.nan)
-            for v, tr in enumerate(trajs):
-                positions[v][:, alive[v]] = _positions(tr, flat[alive[v]], spec.axes, kind)
-            positions = positions.reshape(count, dims, len(owners), width)
-            own = positions[owners, :, np.arange(len(owners))].transpose(1, 0, 2)
-            difference = (positions - own[None]).transpose(1, 0, 2, 3)
-            ratios[kind] = np.where(apart, _leading_gauge(shape, difference), np.inf)
-        yield owners, padded[owners], ratios
+        for kind, curves in interpolants.items():
+            b_at_a, a_at_b = _evaluated(curves, b, padded[a]), _evaluated(curves, a, padded[b])
+            difference = np.concatenate([own[kind][a] - b_at_a, a_at_b - own[kind][b]], axis=2).transpose(1, 0, 2)
+            ratios[kind] = np.where(alive, _leading_gauge(shape, difference), np.inf)
+        yield rows, times, ratios
+
+
+def _evaluated(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Row ``i``'s vehicle ``vehicle[i]`` at the times ``times[i]``: C × dims × M, one call per vehicle."""
+    order = np.argsort(vehicle, kind="stable")
+    ids, starts = np.unique(vehicle[order], return_index=True)
+    out = np.empty((len(vehicle), curves[0].rows, times.shape[1]))
+    for v, rows in zip(ids, np.split(order, starts[1:])):
+        out[rows] = curves[v](times[rows].ravel()).reshape(-1, len(rows), times.shape[1]).transpose(1, 0, 2)
+    return out
+
+
+def _lower_bounds(curves: list[Interpolant], shape: Ball | Polytope, first: np.ndarray, second: np.ndarray,
+                  threshold: float) -> np.ndarray:
+    """A lower bound on each pair's gauge ratio: the smallest zone gauge of the gap between the
+    spatial boxes of two pieces of the two vehicles whose time windows overlap (infinite when none
+    do). Coarse to fine: boxes of groups of pieces first, finer ones only for the pairs whose bound
+    is still below ``threshold``."""
+    pieces = max(len(c.windows) for c in curves)
+    last = [np.minimum(np.arange(pieces), len(c.windows) - 1) for c in curves]   # repeat a short vehicle's last piece
+    windows = np.array([c.windows[k] for c, k in zip(curves, last)])             # N × pieces × 2
+    low = np.array([c.boxes[0][:, k] for c, k in zip(curves, last)])             # N × dims × pieces
+    high = np.array([c.boxes[1][:, k] for c, k in zip(curves, last)])
+    halfwidths = np.abs(shape.vertices).max(axis=0) if isinstance(shape, Polytope) else None
+    bound = np.full(len(first), np.inf)
+    live = np.arange(len(first))
+    for group in (pieces, BOX_PIECES, 1):
+        cut = np.arange(0, pieces, group)
+        coarse = (np.column_stack([np.minimum.reduceat(windows[:, :, 0], cut, axis=1),
+                                   np.maximum.reduceat(windows[:, :, 1], cut, axis=1)]).reshape(len(curves), 2, -1),
+                  np.minimum.reduceat(low, cut, axis=2), np.maximum.reduceat(high, cut, axis=2))
+        bound[live] = _box_gaps(*coarse, first[live], second[live], shape, halfwidths)
+        live = live[bound[live] < threshold]
+    return bound
+
+
+def _box_gaps(windows: np.ndarray, low: np.ndarray, high: np.ndarray, first: np.ndarray, second: np.ndarray,
+              shape: Ball | Polytope, halfwidths: np.ndarray | None) -> np.ndarray:
+    """Per pair, the smallest zone gauge between boxes (``low``, ``high``: N × dims × pieces) whose
+    time windows (N × 2 × pieces) overlap; infinite when none do."""
+    bound = np.full(len(first), np.inf)
+    for i in range(windows.shape[2]):
+        overlap = ((windows[first, 0, i, None] <= windows[second, 1])
+                   & (windows[second, 0] <= windows[first, 1, i, None]))      # P × pieces
+        gap = np.maximum(0.0, np.maximum(low[first, :, i, None] - high[second],
+                                         low[second] - high[first, :, i, None]))  # P × dims × pieces
+        if isinstance(shape, Ball):
+            gauge = np.sqrt((gap ** 2).sum(axis=1)) / shape.radius
+        else:
+            gauge = (gap / halfwidths[None, :, None]).max(axis=1)   # the zone lies inside this box
+        bound = np.minimum(bound, np.where(overlap, gauge, np.inf).min(axis=1))
+    return bound
 
 
 def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, kinds: tuple[str, ...], points_per_interval: int,
                  threshold: float | None = None
                  ) -> tuple[np.ndarray, np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray, ...]]]:
-    """Every pair's minimum ratio and its time, per interpolant: the dense samples' minimum, polished.
+    """The pairs' minimum ratios and their times, per interpolant: the dense samples' minimum, polished.
 
-    Returns the pairs' vehicle indices ``first < second``, per interpolant ``(ratio, time)`` arrays
-    over the pairs (infinite ratio and NaN time where they never coexist) and, when ``threshold``
-    is given, the samples below it as ``(owner, other, time, ratio)`` arrays.
+    Without ``threshold``: every pair ``first < second``. With it: only the pairs whose lower bound
+    (:func:`_lower_bounds`, from every interpolant asked for) is below it, since no other pair can
+    sample below it, and also the samples below it as ``(first, second, time, ratio)`` arrays.
+    Returns the pairs' vehicle indices, per interpolant ``(ratio, time)`` arrays over those pairs
+    (infinite ratio and NaN time where they never coexist) and the samples below the threshold.
     """
-    count = len(trajs)
-    best = {kind: np.full((count, count), np.inf) for kind in kinds}
-    when = {kind: np.full((count, count), np.nan) for kind in kinds}
+    first, second = np.triu_indices(len(trajs), 1)
+    interpolants = {kind: [Interpolant(tr, spec.axes, kind) for tr in trajs] for kind in kinds}
+    if threshold is not None:
+        shape = zone_shape(spec)
+        slack = threshold * (1.0 + 1e-9)
+        near = np.min([_lower_bounds(curves, shape, first, second, slack) for curves in interpolants.values()], axis=0) < slack
+        first, second = first[near], second[near]
+    best = {kind: np.full(len(first), np.inf) for kind in kinds}
+    when = {kind: np.full(len(first), np.nan) for kind in kinds}
     below = []
-    if count > 1:
-        for owners, times, ratios in _pair_gauges(trajs, spec, kinds, points_per_interval):
-            for kind, ratio in ratios.items():
-                worst = np.argmin(ratio, axis=2)
-                best[kind][owners] = np.take_along_axis(ratio, worst[..., None], axis=2)[..., 0].T
-                when[kind][owners] = np.take_along_axis(times, worst.T, axis=1)
-                if threshold is not None:
-                    other, block, sample = np.nonzero(ratio < threshold)
-                    below.append((owners[block], other, times[block, sample], ratio[other, block, sample]))
-    first, second = np.triu_indices(count, 1)
-    minima = {}
-    for kind in kinds:
-        forward, backward = best[kind][first, second], best[kind][second, first]
-        use_forward = forward <= backward
-        ratio = np.where(use_forward, forward, backward)
-        time = np.where(use_forward, when[kind][first, second], when[kind][second, first])
-        minima[kind] = _polish(trajs, spec, kind, first, second, ratio, time, points_per_interval)
+    for rows, times, ratios in _pair_gauges(trajs, spec, interpolants, first, second, points_per_interval):
+        for kind, ratio in ratios.items():
+            worst = np.argmin(ratio, axis=1)
+            best[kind][rows] = ratio[np.arange(len(rows)), worst]
+            when[kind][rows] = times[np.arange(len(rows)), worst]
+            if threshold is not None:
+                pair, sample = np.nonzero(ratio < threshold)
+                below.append((first[rows[pair]], second[rows[pair]], times[pair, sample], ratio[pair, sample]))
+    minima = {kind: _polish(trajs, spec, interpolants[kind], first, second, best[kind], when[kind], points_per_interval)
+              for kind in kinds}
     return first, second, minima, below
 
 
-def _polish(trajs: list[Trajectory], spec: SeparationSpec, kind: str, first: np.ndarray, second: np.ndarray,
+def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray, second: np.ndarray,
             ratio: np.ndarray, time: np.ndarray, points_per_interval: int) -> tuple[np.ndarray, np.ndarray]:
     """Re-sample each pair ``POLISH_POINTS`` times between the samples either side of its sampled minimum.
 
@@ -183,10 +276,10 @@ def _polish(trajs: list[Trajectory], spec: SeparationSpec, kind: str, first: np.
             hi[rows] = np.minimum(hi[rows], np.where(after < len(owned), owned[np.minimum(after, len(owned) - 1)], np.inf))
     fine = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, POLISH_POINTS)[None, :]
     positions = [np.empty((len(spec.axes), len(live), POLISH_POINTS)) for _ in pair]
-    for v, tr in enumerate(trajs):
+    for v, curve in enumerate(curves):
         for side, out in zip(pair, positions):
             rows = np.flatnonzero(side == v)
-            out[:, rows] = _positions(tr, fine[rows].ravel(), spec.axes, kind).reshape(len(spec.axes), len(rows), POLISH_POINTS)
+            out[:, rows] = curve(fine[rows].ravel()).reshape(len(spec.axes), len(rows), POLISH_POINTS)
     gauge = _leading_gauge(zone_shape(spec), positions[0] - positions[1])
     nearest = np.argmin(gauge, axis=1)
     polished = gauge[np.arange(len(live)), nearest]
@@ -235,7 +328,7 @@ def _obstacle_gauges(trajs: list[Trajectory], obstacles: tuple[ObstacleSpec, ...
     shapes = [obstacle_shape(obs) for obs in obstacles]
     for v, tr in enumerate(trajs):
         times = vehicle_times(tr, points_per_interval)
-        states = {kind: _positions(tr, times, tr.model.state_names, kind) for kind in kinds}
+        states = {kind: Interpolant(tr, tr.model.state_names, kind)(times) for kind in kinds}
         for o, (obs, shape) in enumerate(zip(obstacles, shapes)):
             active = np.ones(len(times), bool) if obs.time is None else (times >= obs.time[0]) & (times <= obs.time[1])
             t = times[active]

@@ -261,6 +261,7 @@ class _Case:
         self.kkt_time: float | None = None   # summed over the solves whose logs report it
         self.history: list[dict[str, Any]] = []
         self.certification: rounds.Certification | None = None
+        self.certified: tuple[problem.Problem, list[Trajectory]] | None = None   # what the certification is of
         self.refinement_note: str | None = None
         self.alarm = False
 
@@ -432,7 +433,7 @@ class _Case:
         """Interval pairs the solution brings near, and those left without a certificate (rounds only)."""
         if not self.plan.rounds or prob.zone is None:
             return np.zeros((0, 4), dtype=np.int64)
-        self.certification = rounds.certification(prob, trajs)
+        self.certification, self.certified = rounds.certification(prob, trajs), (prob, trajs)
         near = rounds.near_pairs(prob, trajs, self.certification.outside, self.plan.margin)
         return rounds.merge(near, self.certification.uncertified)
 
@@ -449,8 +450,10 @@ class _Case:
         return eval_s, rounds.remap_pairs(pairs, prob.eval_s, eval_s)
 
     def finish_rounds(self) -> None:
-        """Certify the final NLP's left-out interval pairs, then check and plot (when there is a point)."""
-        if self.plan.rounds and self.prob.zone is not None and self.trajs:
+        """Certify the final NLP's left-out interval pairs (unless the last round already did, at
+        the same point), then check and plot (when there is a point)."""
+        done = self.certified is not None and self.certified[0] is self.prob and self.certified[1] is self.trajs
+        if self.plan.rounds and self.prob.zone is not None and self.trajs and not done:
             self.certification = rounds.certification(self.prob, self.trajs)
         self.check_and_plot()
 

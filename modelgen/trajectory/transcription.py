@@ -9,7 +9,7 @@ elements. Each vehicle has its own evaluation points ``eval_s`` (uniform unless 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -149,6 +149,7 @@ class VehicleGroup:
     label: str
     vehicles: list[VehicleNLP]
     durations: Any
+    eval_bases: dict[str, tuple[list[np.ndarray], np.ndarray]] = field(default_factory=dict, repr=False)
 
     @property
     def first(self) -> VehicleNLP:
@@ -164,12 +165,18 @@ class VehicleGroup:
 
     def at_eval(self, i: int, kind: str) -> Any:
         """State (``kind="x"``) or control ``i`` at every evaluation point of every vehicle, scaled: one row per point."""
-        grid, parts = self.first.grid, []
-        for v in self.vehicles:
-            cols, weights = grid.state_local(v.eval_s) if kind == "x" else grid.control_local(v.eval_s)
-            parts.append(((v.X if kind == "x" else v.U).index[i][cols], weights))
-        index, weights = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        columns, weights = self.eval_basis(kind)
+        index = np.concatenate([(v.X if kind == "x" else v.U).index[i][c] for v, c in zip(self.vehicles, columns)])
         return mg.sum(weights * VarRef(index, self.first.X.owner), axis=-1)
+
+    def eval_basis(self, kind: str) -> tuple[list[np.ndarray], np.ndarray]:
+        """Per vehicle, the node (``"x"``) or slot (``"u"``) columns of its evaluation points, and all
+        their Lagrange weights stacked; computed once per kind, since every state or control shares them."""
+        if kind not in self.eval_bases:
+            grid = self.first.grid
+            local = [grid.state_local(v.eval_s) if kind == "x" else grid.control_local(v.eval_s) for v in self.vehicles]
+            self.eval_bases[kind] = [c for c, _ in local], np.concatenate([w for _, w in local])
+        return self.eval_bases[kind]
 
 
 def group_vehicles(vehicles: list[VehicleNLP], T: Any) -> list[VehicleGroup]:
