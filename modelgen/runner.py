@@ -69,14 +69,17 @@ _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_s
 # Avoidance in rounds: the adaptive barrier update converges where the monotone one stalls on
 # large encounters with explicit evaluation states (a ring of 8: 3000 iterations without a
 # solution, 119 + 22 with it). The refined rounds of large encounters end in a tail where the
-# barrier parameter is at its floor, the iterates are feasible to 1e-12 and the objective moves in
-# the eighth digit while the dual infeasibility stays at 1e-6 to 3e-5 (a ring of 20: 3000
-# iterations in its second round; crossing traffic of 100: 696 in its fifth), with MUMPS as with
-# ldlt. So a round stops at Ipopt's acceptable level, reached for 10 iterations in a row: scaled
-# error 1e-4, constraint violation and complementarity 1e-6. The separation is certified on the
-# result anyway (straight segments, certificates and the polynomials), not taken from the solver.
-_ROUNDS = {"mu_strategy": "adaptive", "acceptable_tol": "1e-4", "acceptable_iter": "10",
-           "acceptable_constr_viol_tol": "1e-6", "acceptable_compl_inf_tol": "1e-6"}
+# barrier parameter is at its floor and the objective moves in the eighth digit while the dual
+# infeasibility stays at 1e-6 to 3e-5 (a ring of 20: 3000 iterations in its second round), with
+# MUMPS as with ldlt, and single iterates jump back to constraint violations of 1e-5. So a round
+# stops at a scaled error of 1e-5 with constraint violation and complementarity of 1e-6, the first
+# time an iterate gets there (crossing traffic of 100, seeds 0-2: 368, 317 and 326 iterations in all
+# rounds, where ten acceptable iterations in a row at 1e-4 took 480, 376 and 368), and failing that
+# at Ipopt's acceptable level, held for 10 iterations. The separation is certified on the result
+# anyway (straight segments, certificates and the polynomials), not taken from the solver.
+_ROUNDS = {"mu_strategy": "adaptive", "tol": "1e-5", "constr_viol_tol": "1e-6", "compl_inf_tol": "1e-6",
+           "acceptable_tol": "1e-4", "acceptable_iter": "10", "acceptable_constr_viol_tol": "1e-6",
+           "acceptable_compl_inf_tol": "1e-6"}
 # A round after the first starts from the previous round's primal-dual point (its new rows with zero
 # multipliers). The driver's ldlt then orders by METIS: with its AMD order the warm-started
 # factorizations crawl (crossing traffic of 50: 58 s for 24 iterations against 0.9 s). Small pushes
