@@ -124,7 +124,14 @@ def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[
 
 def segment_clearance(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
                       distance: float) -> np.ndarray:
-    """Smallest zone gauge ``|Δr(t)| / d`` of the two straight segments over their common time window.
+    """Smallest zone gauge ``|Δr(t)| / d`` of the two straight segments over their common time window (:func:`segment_closest`)."""
+    return segment_closest(pairs, positions, times, shape, distance)[0]
+
+
+def segment_closest(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
+                    distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest zone gauge ``|Δr(t)| / d`` of the two straight segments over their common time
+    window, and the time where it occurs (NaN where the window is empty).
 
     ``|·|`` is the 2-norm for the disk and the max-norm for the box; below 1 the segments conflict.
     The window is ``[max(t_a[k], t_b[j]), min(t_a[k+1], t_b[j+1])]`` at these times, and ``+inf`` is
@@ -136,7 +143,7 @@ def segment_clearance(pairs: np.ndarray, positions: Sequence[np.ndarray], times:
     _check_shape(shape)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
     points, times_flat, offset = _flatten_trajectories(positions, times)
-    clearance = np.empty(len(pairs))
+    clearance, when = np.empty(len(pairs)), np.empty(len(pairs))
     for rows in _chunks(len(pairs)):
         a, b, k, j = pairs[rows].T
         ia, ib = offset[a] + k, offset[b] + j
@@ -144,9 +151,11 @@ def segment_clearance(pairs: np.ndarray, positions: Sequence[np.ndarray], times:
         end = np.minimum(times_flat[ia + 1], times_flat[ib + 1])
         first = _along(points, times_flat, ia, start) - _along(points, times_flat, ib, start)
         step = _along(points, times_flat, ia, end) - _along(points, times_flat, ib, end) - first
-        gauge = _disk_minimum(first, step) if shape == "disk" else _box_minimum(first, step)
-        clearance[rows] = np.where(start <= end, gauge / distance, np.inf)
-    return clearance
+        gauge, sigma = _disk_minimum(first, step) if shape == "disk" else _box_minimum(first, step)
+        overlap = start <= end
+        clearance[rows] = np.where(overlap, gauge / distance, np.inf)
+        when[rows] = np.where(overlap, start + sigma * (end - start), np.nan)
+    return clearance, when
 
 
 def _check_shape(shape: str) -> None:
@@ -365,10 +374,14 @@ def _closest_to_origin(start: np.ndarray, edges: list[np.ndarray]) -> np.ndarray
 
 def _closest_on_segment(start: np.ndarray, edge: np.ndarray) -> np.ndarray:
     """The point of ``start + σ·edge``, ``σ ∈ [0, 1]``, nearest the origin, for ``(dim, M)`` arrays."""
+    return start + _nearest_fraction(start, edge) * edge
+
+
+def _nearest_fraction(start: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    """The ``σ ∈ [0, 1]`` of the point of ``start + σ·edge`` nearest the origin."""
     length2 = (edge * edge).sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        sigma = np.clip(np.where(length2 > 0, -(start * edge).sum(axis=0) / length2, 0.0), 0.0, 1.0)
-    return start + sigma * edge
+        return np.clip(np.where(length2 > 0, -(start * edge).sum(axis=0) / length2, 0.0), 0.0, 1.0)
 
 
 def _simultaneous_segment(relative: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -417,16 +430,17 @@ def _along(points: np.ndarray, times: np.ndarray, index: np.ndarray, t: np.ndarr
     return start + fraction * (np.take(points, index + 1, axis=1) - start)
 
 
-def _disk_minimum(first: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """``min_{σ∈[0,1]} |first + σ·step|_2`` for ``(dim, M)`` arrays: the clipped vertex of a quadratic."""
-    closest = _closest_on_segment(first, step)
-    return np.sqrt((closest * closest).sum(axis=0))
+def _disk_minimum(first: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``min_{σ∈[0,1]} |first + σ·step|_2`` for ``(dim, M)`` arrays, and its ``σ``: the clipped vertex of a quadratic."""
+    sigma = _nearest_fraction(first, step)
+    closest = first + sigma * step
+    return np.sqrt((closest * closest).sum(axis=0)), sigma
 
 
-def _box_minimum(first: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """``min_{σ∈[0,1]} |first + σ·step|_∞`` for ``(dim, M)`` arrays, at the ends and every possible kink."""
+def _box_minimum(first: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``min_{σ∈[0,1]} |first + σ·step|_∞`` for ``(dim, M)`` arrays, and its ``σ``: at the ends or a possible kink."""
     dim = len(first)
-    best = np.abs(first).max(axis=0)
+    best, best_sigma = np.abs(first).max(axis=0), np.zeros(first.shape[1])
     with np.errstate(invalid="ignore", divide="ignore"):
         trials = [np.ones(first.shape[1])] + [-first[i] / step[i] for i in range(dim)]
         for i, j in combinations(range(dim), 2):
@@ -434,5 +448,7 @@ def _box_minimum(first: np.ndarray, step: np.ndarray) -> np.ndarray:
             trials.append(-(first[j] + first[i]) / (step[i] + step[j]))
     for trial in trials:
         sigma = np.clip(np.nan_to_num(trial, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
-        best = np.minimum(best, np.abs(first + sigma * step).max(axis=0))
-    return best
+        value = np.abs(first + sigma * step).max(axis=0)
+        better = value < best
+        best, best_sigma = np.where(better, value, best), np.where(better, sigma, best_sigma)
+    return best, best_sigma

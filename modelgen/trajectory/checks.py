@@ -4,7 +4,9 @@ All in user units, from the returned node values alone. Separation is measured w
 gauge (``|Δr| / d`` for a disk), so a ratio ≥ 1 means "not inside the exclusion zone"; incursion
 is ``max(0, 1 − gauge)`` of the obstacle (the fraction of its size by which a point is inside),
 counted only while the obstacle exists. Both are reported for the straight segments between
-evaluation points (what the paper's Theorem guarantees) and for the collocation polynomials.
+evaluation points (what the paper's Theorem guarantees) and for the collocation polynomials. The
+pairs' separation on the straight segments is exact (each interval pair's minimum in closed form,
+:func:`certify.segment_closest`); everything else is sampled on the dense grid.
 
 The dense grid: every vehicle owns its evaluation times plus ``points_per_interval`` equally spaced
 times strictly inside each of its evaluation intervals (:func:`vehicle_times`), so the grid follows
@@ -28,6 +30,7 @@ import numpy as np
 from numpy.polynomial import chebyshev
 from scipy.integrate import solve_ivp
 
+from modelgen.trajectory import certify
 from modelgen.trajectory.nodes import element_of
 from modelgen.trajectory.polar import Ball, Polytope, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
@@ -291,12 +294,13 @@ def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpol
 
 def separation(trajs: list[Trajectory], spec: SeparationSpec,
                points_per_interval: int = POINTS_PER_INTERVAL) -> dict[str, Any]:
-    """Minimum separation ratio of every pair on the dense grid, for both interpolants.
+    """Minimum separation ratio of every pair: exact on the straight segments, on the dense grid for the polynomials.
 
     Per pair ``"a-b"``: ``segment`` and ``poly`` (the minimum ratios, infinite when the two never
     exist at the same time), ``time_of_min`` and ``time_of_min_poly`` (where they occur, or None).
     """
-    first, second, minima, _ = _pair_minima(trajs, spec, INTERPOLANTS, points_per_interval)
+    first, second, minima, _ = _pair_minima(trajs, spec, ("poly",), points_per_interval)
+    minima["segment"] = _segment_minima(trajs, spec)
     pairs: dict[str, dict[str, float | None]] = {}
     for index, (a, b) in enumerate(zip(first, second)):
         entry: dict[str, float | None] = {}
@@ -310,6 +314,24 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec,
         "min_ratio_poly": float(minima["poly"][0].min(initial=np.inf)),
         "pairs": pairs,
     }
+
+
+def _segment_minima(trajs: list[Trajectory], spec: SeparationSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair's smallest ratio on the straight segments and its time (``first < second`` order):
+    the closed-form minimum of each interval pair (:func:`certify.segment_closest`), then the
+    smallest per pair."""
+    rows = certify.all_interval_pairs([len(tr.eval_fractions) for tr in trajs])   # sorted by vehicle pair
+    positions = [Interpolant(tr, spec.axes, "segment").points for tr in trajs]
+    ratio, time = certify.segment_closest(rows, positions, [tr.eval_times for tr in trajs], spec.shape, spec.distance)
+    count = len(trajs)
+    pair = rows[:, 0] * count + rows[:, 1]
+    order = np.lexsort((ratio, pair))
+    leading = np.ones(len(order), bool)
+    leading[1:] = pair[order][1:] != pair[order][:-1]
+    best, where = order[leading], pair[order][leading]
+    first, second = np.triu_indices(count, 1)
+    at = np.searchsorted(where, first * count + second)   # every pair has interval pairs, in the same order
+    return ratio[best][at], time[best][at]
 
 
 def obstacle_shape(spec: ObstacleSpec) -> Ball | Polytope:
