@@ -50,8 +50,8 @@ class Interpolant:
     collocation polynomials from each element's Chebyshev coefficients, the same polynomials as
     ``Trajectory.poly_positions`` and many times faster on many points than its dense barycentric
     matrix over all nodes. Times outside the horizon clamp to its ends, as the trajectory's own do.
-    ``windows`` (pieces × 2) and ``boxes`` (low, high: rows × pieces) bound the interpolant piece
-    by piece (evaluation intervals, or elements), in time and in space.
+    For ``poly``, ``windows`` (pieces × 2) and ``boxes`` (low, high: rows × pieces) bound the
+    polynomials piece by piece, in time and in space.
     """
 
     def __init__(self, tr: Trajectory, axes: tuple[str, ...], kind: str):
@@ -62,9 +62,6 @@ class Interpolant:
         if kind == "segment":
             self.eval_times = tr.eval_times
             self.points = rows @ grid.state_matrix(tr.eval_fractions).T
-            ends = np.stack([self.points[:, :-1], self.points[:, 1:]])
-            self.windows = np.column_stack([self.eval_times[:-1], self.eval_times[1:]])
-            self.boxes = ends.min(axis=0), ends.max(axis=0)
         else:
             self.coefficients = rows[:, grid.elem_nodes] @ _to_chebyshev(grid.tau)   # dims × elements × nc
             self.windows, self.boxes = self._piece_bounds(grid, BOX_PIECES)
@@ -134,22 +131,22 @@ def _leading_gauge(shape: Ball | Polytope, difference: np.ndarray) -> np.ndarray
     return gauge
 
 
-def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, interpolants: dict[str, list[Interpolant]],
+def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant],
                  first: np.ndarray, second: np.ndarray, points_per_interval: int
-                 ) -> Iterator[tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]]:
+                 ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per chunk of the pairs ``(first, second)``: their rows, their sample times and the gauge ratios there.
 
     A pair's samples are the :func:`vehicle_times` of both of its vehicles (each padded by
-    repeating its last time). Yields ``rows`` (C, indices into the pairs), ``times`` (C × 2M) and,
-    per interpolant, ``ratios`` (C × 2M): the zone gauge of ``r_first(t) − r_second(t)``, infinite
-    where the two do not both exist. Each vehicle is evaluated at its own times once, and at the
-    other vehicle's times pair by pair.
+    repeating its last time). Yields ``rows`` (C, indices into the pairs), ``times`` (C × 2M) and
+    ``ratios`` (C × 2M): the zone gauge of ``r_first(t) − r_second(t)`` on the polynomials
+    ``curves``, infinite where the two do not both exist. Each vehicle is evaluated at its own
+    times once, and at the other vehicle's times pair by pair.
     """
     shape = zone_shape(spec)
     owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
     width = max(len(t) for t in owned)
     padded = np.array([np.pad(t, (0, width - len(t)), mode="edge") for t in owned])
-    own = {kind: np.array([curve(t) for curve, t in zip(curves, padded)]) for kind, curves in interpolants.items()}
+    own = np.array([curve(t) for curve, t in zip(curves, padded)])
     start_times = np.array([tr.t0 for tr in trajs]) - 1e-9
     end_times = np.array([tr.tf for tr in trajs]) + 1e-9
     chunk = max(1, SAMPLE_BUDGET // (2 * width))
@@ -159,12 +156,9 @@ def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, interpolants: di
         times = np.concatenate([padded[a], padded[b]], axis=1)
         alive = ((times >= np.maximum(start_times[a], start_times[b])[:, None])
                  & (times <= np.minimum(end_times[a], end_times[b])[:, None]))
-        ratios = {}
-        for kind, curves in interpolants.items():
-            b_at_a, a_at_b = _evaluated(curves, b, padded[a]), _evaluated(curves, a, padded[b])
-            difference = np.concatenate([own[kind][a] - b_at_a, a_at_b - own[kind][b]], axis=2).transpose(1, 0, 2)
-            ratios[kind] = np.where(alive, _leading_gauge(shape, difference), np.inf)
-        yield rows, times, ratios
+        b_at_a, a_at_b = _evaluated(curves, b, padded[a]), _evaluated(curves, a, padded[b])
+        difference = np.concatenate([own[a] - b_at_a, a_at_b - own[b]], axis=2).transpose(1, 0, 2)
+        yield rows, times, np.where(alive, _leading_gauge(shape, difference), np.inf)
 
 
 def _evaluated(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -219,38 +213,33 @@ def _box_gaps(windows: np.ndarray, low: np.ndarray, high: np.ndarray, first: np.
     return bound
 
 
-def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, kinds: tuple[str, ...], points_per_interval: int,
+def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_interval: int,
                  threshold: float | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]], list[tuple[np.ndarray, ...]]]:
-    """The pairs' minimum ratios and their times, per interpolant: the dense samples' minimum, polished.
+                 ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray], list[tuple[np.ndarray, ...]]]:
+    """The pairs' minimum ratios on the polynomials and their times: the dense samples' minimum, polished.
 
     Without ``threshold``: every pair ``first < second``. With it: only the pairs whose lower bound
-    (:func:`_lower_bounds`, from every interpolant asked for) is below it, since no other pair can
-    sample below it, and also the samples below it as ``(first, second, time, ratio)`` arrays.
-    Returns the pairs' vehicle indices, per interpolant ``(ratio, time)`` arrays over those pairs
-    (infinite ratio and NaN time where they never coexist) and the samples below the threshold.
+    (:func:`_lower_bounds`) is below it, since no other pair can sample below it, and also the
+    samples below it as ``(first, second, time, ratio)`` arrays. Returns the pairs' vehicle indices,
+    their ``(ratio, time)`` arrays (infinite ratio and NaN time where they never coexist) and the
+    samples below the threshold.
     """
     first, second = np.triu_indices(len(trajs), 1)
-    interpolants = {kind: [Interpolant(tr, spec.axes, kind) for tr in trajs] for kind in kinds}
+    curves = [Interpolant(tr, spec.axes, "poly") for tr in trajs]
     if threshold is not None:
-        shape = zone_shape(spec)
         slack = threshold * (1.0 + 1e-9)
-        near = np.min([_lower_bounds(curves, shape, first, second, slack) for curves in interpolants.values()], axis=0) < slack
+        near = _lower_bounds(curves, zone_shape(spec), first, second, slack) < slack
         first, second = first[near], second[near]
-    best = {kind: np.full(len(first), np.inf) for kind in kinds}
-    when = {kind: np.full(len(first), np.nan) for kind in kinds}
+    best, when = np.full(len(first), np.inf), np.full(len(first), np.nan)
     below = []
-    for rows, times, ratios in _pair_gauges(trajs, spec, interpolants, first, second, points_per_interval):
-        for kind, ratio in ratios.items():
-            worst = np.argmin(ratio, axis=1)
-            best[kind][rows] = ratio[np.arange(len(rows)), worst]
-            when[kind][rows] = times[np.arange(len(rows)), worst]
-            if threshold is not None:
-                pair, sample = np.nonzero(ratio < threshold)
-                below.append((first[rows[pair]], second[rows[pair]], times[pair, sample], ratio[pair, sample]))
-    minima = {kind: _polish(trajs, spec, interpolants[kind], first, second, best[kind], when[kind], points_per_interval)
-              for kind in kinds}
-    return first, second, minima, below
+    for rows, times, ratio in _pair_gauges(trajs, spec, curves, first, second, points_per_interval):
+        worst = np.argmin(ratio, axis=1)
+        best[rows] = ratio[np.arange(len(rows)), worst]
+        when[rows] = times[np.arange(len(rows)), worst]
+        if threshold is not None:
+            pair, sample = np.nonzero(ratio < threshold)
+            below.append((first[rows[pair]], second[rows[pair]], times[pair, sample], ratio[pair, sample]))
+    return first, second, _polish(trajs, spec, curves, first, second, best, when, points_per_interval), below
 
 
 def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray, second: np.ndarray,
@@ -299,8 +288,8 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec,
     Per pair ``"a-b"``: ``segment`` and ``poly`` (the minimum ratios, infinite when the two never
     exist at the same time), ``time_of_min`` and ``time_of_min_poly`` (where they occur, or None).
     """
-    first, second, minima, _ = _pair_minima(trajs, spec, ("poly",), points_per_interval)
-    minima["segment"] = _segment_minima(trajs, spec)
+    first, second, poly, _ = _pair_minima(trajs, spec, points_per_interval)
+    minima = {"poly": poly, "segment": _segment_minima(trajs, spec)}
     pairs: dict[str, dict[str, float | None]] = {}
     for index, (a, b) in enumerate(zip(first, second)):
         entry: dict[str, float | None] = {}
@@ -397,8 +386,7 @@ def polynomial_violations(trajs: list[Trajectory], spec: SeparationSpec | None,
     records: list[tuple[np.ndarray, ...]] = []
     count = len(trajs)
     if spec is not None and count > 1:
-        first, second, minima, below = _pair_minima(trajs, spec, ("poly",), points_per_interval, threshold)
-        ratio, time = minima["poly"]
+        first, second, (ratio, time), below = _pair_minima(trajs, spec, points_per_interval, threshold)
         short = ratio < threshold
         below.append((first[short], second[short], time[short], ratio[short]))
         for owner, other, t, score in below:

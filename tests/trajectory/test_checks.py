@@ -211,12 +211,11 @@ def test_piece_boxes_bound_every_pair_from_below_and_hold_their_pieces():
     for spec in (SEPARATION, SeparationSpec("box", 1.5, ("x", "y"), False, 0.0)):
         out = checks.separation(trajs, spec)
         first, second = np.triu_indices(len(trajs), 1)
-        for kind in checks.INTERPOLANTS:
-            curves = [checks.Interpolant(tr, spec.axes, kind) for tr in trajs]
-            bound = checks._lower_bounds(curves, checks.zone_shape(spec), first, second, np.inf)
-            sampled = np.array([out["pairs"][f"{trajs[a].name}-{trajs[b].name}"][kind] for a, b in zip(first, second)])
-            assert np.all(bound <= sampled + 1e-12)
-            assert np.any(np.isfinite(bound) & (bound > 0))  # not trivially zero: far pairs are told apart
+        curves = [checks.Interpolant(tr, spec.axes, "poly") for tr in trajs]
+        bound = checks._lower_bounds(curves, checks.zone_shape(spec), first, second, np.inf)
+        sampled = np.array([out["pairs"][f"{trajs[a].name}-{trajs[b].name}"]["poly"] for a, b in zip(first, second)])
+        assert np.all(bound <= sampled + 1e-12)
+        assert np.any(np.isfinite(bound) & (bound > 0))  # not trivially zero: far pairs are told apart
         for tr in trajs:
             curve = checks.Interpolant(tr, spec.axes, "poly")
             for (start, end), low, high in zip(curve.windows, curve.boxes[0].T, curve.boxes[1].T):
