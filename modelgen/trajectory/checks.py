@@ -19,7 +19,7 @@ Refinement only needs the pairs that come closer than its threshold. For it, the
 first bounded piece by piece (each element's polynomial re-expanded on ``BOX_PIECES`` parts, each
 part boxed by its Chebyshev coefficients), and a pair whose boxes, wherever their time windows
 overlap, stay at least the threshold apart is not sampled: none of its samples could fall below
-it (crossing traffic of 100: about one pair in ten is sampled).
+it (crossing traffic of 100: about one pair in nine is sampled).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from numpy.polynomial import chebyshev
 from scipy.integrate import solve_ivp
 
 from modelgen.trajectory import certify
-from modelgen.trajectory.nodes import element_of
+from modelgen.trajectory.nodes import Grid, element_of
 from modelgen.trajectory.polar import Ball, Polytope, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
 from modelgen.trajectory.solution import Trajectory
@@ -56,17 +56,16 @@ class Interpolant:
 
     def __init__(self, tr: Trajectory, axes: tuple[str, ...], kind: str):
         self.kind, self.t0, self.T, self.rows = kind, tr.t0, tr.T, len(axes)
-        rows = tr.X[tr.axis_rows(axes)]
-        grid = tr.grid
-        self.bounds = grid.bounds
         if kind == "segment":
             self.eval_times = tr.eval_times
-            self.points = rows @ grid.state_matrix(tr.eval_fractions).T
+            self.points = tr.eval_states()[tr.axis_rows(axes)]
         else:
-            self.coefficients = rows[:, grid.elem_nodes] @ _to_chebyshev(grid.tau)   # dims × elements × nc
+            grid = tr.grid
+            self.bounds = grid.bounds
+            self.coefficients = tr.X[tr.axis_rows(axes)][:, grid.elem_nodes] @ _to_chebyshev(grid.tau)   # dims × elements × nc
             self.windows, self.boxes = self._piece_bounds(grid, BOX_PIECES)
 
-    def _piece_bounds(self, grid: Any, pieces: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    def _piece_bounds(self, grid: Grid, pieces: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """Each element cut into ``pieces`` equal parts, each part's polynomial re-expanded in
         Chebyshev polynomials of its own (exact: it is interpolated at as many points as its
         degree allows), then bounded by ``|c_0| ± Σ_k |c_k|``, since ``|T_k| ≤ 1`` there."""
@@ -310,17 +309,15 @@ def _segment_minima(trajs: list[Trajectory], spec: SeparationSpec) -> tuple[np.n
     the closed-form minimum of each interval pair (:func:`certify.segment_closest`), then the
     smallest per pair."""
     rows = certify.all_interval_pairs([len(tr.eval_fractions) for tr in trajs])   # sorted by vehicle pair
-    positions = [Interpolant(tr, spec.axes, "segment").points for tr in trajs]
+    positions = [tr.eval_states()[tr.axis_rows(spec.axes)] for tr in trajs]
     ratio, time = certify.segment_closest(rows, positions, [tr.eval_times for tr in trajs], spec.shape, spec.distance)
     count = len(trajs)
     pair = rows[:, 0] * count + rows[:, 1]
     order = np.lexsort((ratio, pair))
     leading = np.ones(len(order), bool)
     leading[1:] = pair[order][1:] != pair[order][:-1]
-    best, where = order[leading], pair[order][leading]
-    first, second = np.triu_indices(count, 1)
-    at = np.searchsorted(where, first * count + second)   # every pair has interval pairs, in the same order
-    return ratio[best][at], time[best][at]
+    best = order[leading]   # every vehicle pair has interval pairs, in the order first < second
+    return ratio[best], time[best]
 
 
 def obstacle_shape(spec: ObstacleSpec) -> Ball | Polytope:
