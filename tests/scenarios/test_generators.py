@@ -73,7 +73,23 @@ def test_ring_and_random_are_as_the_benchmarks_had_them(case):
     function = gen.ring if case["kind"] == "ring" else gen.random_encounter
     raw = function(*case["args"])
     assert raw.pop("name") == f"{case['kind']}_{case['args'][0]}"
-    assert raw == case["scenario"]
+    assert_same(raw, case["scenario"])
+
+
+def assert_same(got, expected, where="scenario"):
+    """Equal structure and strings; numbers equal to the last bits a processor's libm may round differently."""
+    if isinstance(expected, dict):
+        assert isinstance(got, dict) and got.keys() == expected.keys(), where
+        for key in expected:
+            assert_same(got[key], expected[key], f"{where}.{key}")
+    elif isinstance(expected, list):
+        assert isinstance(got, list) and len(got) == len(expected), where
+        for i, (g, e) in enumerate(zip(got, expected)):
+            assert_same(g, e, f"{where}[{i}]")
+    elif isinstance(expected, float):
+        assert got == pytest.approx(expected, rel=1e-12, abs=1e-12), where
+    else:
+        assert got == expected, where
 
 
 def test_unknown_generator_or_parameter_is_a_scenario_error():
