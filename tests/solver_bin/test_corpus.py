@@ -23,6 +23,10 @@ DIFFERENT_END = {
     "elec100.nl": ("100 electrons on a sphere: many local minima within 1e-5 of each other; which one 3.11.9 "
                    "reaches depends on last-bit rounding of the derivatives (4448.3506 = the reference, and "
                    "4448.4104 were both seen)", 3e-5),
+    "binary/manne.nl": ("1,094 free variables and neighbouring local optima: with MUMPS, 3.11.9 ends at "
+                        "-0.9741869 after 1,127 iterations under OpenBLAS's Haswell and Zen kernels and at "
+                        "-0.9741681 under its Sandybridge kernel (OPENBLAS_CORETYPE), ldlt at -0.9741251; "
+                        "the reference at -0.9741453 (relative gaps up to 4.3e-5)", 5e-5),
 }
 # Reference solves that do not succeed: the driver must not claim success either, except where named here.
 REF_FAILS_BUT = {
@@ -39,6 +43,9 @@ REF_FAILS_BUT = {
 BLAS_DEPENDENT = {
     "ex2_1_8.nl": ("with the reference BLAS MUMPS solves it (59 iterations, 15638.99989); with OpenBLAS its "
                    "restoration phase fails at iteration 44; ldlt solves it in 29 iterations (tested below)", {501}),
+    "cresc4.nl": ("under OpenBLAS's Sandybridge kernel MUMPS solves it (104 iterations, 0.8718976); under its "
+                  "Haswell and Zen kernels (OPENBLAS_CORETYPE; an AMD EPYC picks Zen) it converges to a point "
+                  "of local infeasibility after 79 (200); ldlt solves it in 87 iterations (tested below)", {200}),
 }
 WALL = {"binary/cresc132.nl": 20}
 
