@@ -24,6 +24,7 @@ it (crossing traffic of 100: about one pair in nine is sampled).
 from __future__ import annotations
 
 from collections.abc import Iterator
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,7 @@ from numpy.polynomial import chebyshev
 from scipy.integrate import solve_ivp
 
 from modelgen.trajectory import certify
-from modelgen.trajectory.nodes import Grid, element_of
+from modelgen.trajectory.nodes import element_of
 from modelgen.trajectory.polar import Ball, Polytope, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
 from modelgen.trajectory.solution import Trajectory
@@ -44,50 +45,41 @@ BOX_PIECES = 8  # parts per element whose polynomial boxes rule out far pairs be
 
 
 class Interpolant:
-    """One trajectory's interpolant of some state rows, prepared once and evaluated at many times.
+    """One trajectory's collocation polynomials of some state rows, prepared once and evaluated at many times.
 
-    ``segment``: the straight segments between evaluation points, linear in time. ``poly``: the
-    collocation polynomials from each element's Chebyshev coefficients, the same polynomials as
-    ``Trajectory.poly_positions`` and many times faster on many points than its dense barycentric
-    matrix over all nodes. Times outside the horizon clamp to its ends, as the trajectory's own do.
-    For ``poly``, ``windows`` (pieces × 2) and ``boxes`` (low, high: rows × pieces) bound the
-    polynomials piece by piece, in time and in space.
+    The same polynomials as ``Trajectory.poly_positions``, from each element's Chebyshev
+    coefficients: many times faster on many points than its dense barycentric matrix over all
+    nodes. Times outside the horizon clamp to its ends, as the trajectory's own do. ``piece_bounds``
+    (time windows, pieces × 2, and spatial boxes, low and high, rows × pieces) bound the polynomials
+    piece by piece; they are computed when first asked for (refinement's pruning alone uses them).
     """
 
-    def __init__(self, tr: Trajectory, axes: tuple[str, ...], kind: str):
-        self.kind, self.t0, self.T, self.rows = kind, tr.t0, tr.T, len(axes)
-        if kind == "segment":
-            self.eval_times = tr.eval_times
-            self.points = tr.eval_states()[tr.axis_rows(axes)]
-        else:
-            grid = tr.grid
-            self.bounds = grid.bounds
-            self.coefficients = tr.X[tr.axis_rows(axes)][:, grid.elem_nodes] @ _to_chebyshev(grid.tau)   # dims × elements × nc
-            self.windows, self.boxes = self._piece_bounds(grid, BOX_PIECES)
+    def __init__(self, tr: Trajectory, axes: tuple[str, ...]):
+        self.t0, self.T, self.rows, self.grid = tr.t0, tr.T, len(axes), tr.grid
+        self.coefficients = tr.X[tr.axis_rows(axes)][:, tr.grid.elem_nodes] @ _to_chebyshev(tr.grid.tau)   # dims × elements × nc
 
-    def _piece_bounds(self, grid: Grid, pieces: int) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        """Each element cut into ``pieces`` equal parts, each part's polynomial re-expanded in
+    @cached_property
+    def piece_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each element cut into ``BOX_PIECES`` equal parts, each part's polynomial re-expanded in
         Chebyshev polynomials of its own (exact: it is interpolated at as many points as its
         degree allows), then bounded by ``|c_0| ± Σ_k |c_k|``, since ``|T_k| ≤ 1`` there."""
-        nc = self.coefficients.shape[2]
+        grid, nc = self.grid, self.coefficients.shape[2]
         u = np.cos(np.pi * np.arange(nc) / max(nc - 1, 1))
-        edges = np.linspace(-1.0, 1.0, pieces + 1)
+        edges = np.linspace(-1.0, 1.0, BOX_PIECES + 1)
         x = edges[:-1, None] + np.diff(edges)[:, None] * (u[None, :] + 1.0) / 2.0          # pieces × nc
         values = self.coefficients @ chebyshev.chebvander(x.ravel(), nc - 1).T            # dims × elements × (pieces·nc)
         local = values.reshape(self.rows, -1, nc) @ _to_chebyshev(u)                      # dims × (elements·pieces) × nc
         reach = np.abs(local[:, :, 1:]).sum(axis=2)
         s = grid.bounds[:-1, None] + np.diff(grid.bounds)[:, None] * (edges[None, :] + 1.0) / 2.0   # elements × (pieces+1)
         windows = self.t0 + self.T * np.column_stack([s[:, :-1].ravel(), s[:, 1:].ravel()])
-        return windows, (local[:, :, 0] - reach, local[:, :, 0] + reach)
+        return windows, local[:, :, 0] - reach, local[:, :, 0] + reach
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         """The interpolated rows at times ``t`` (rows × len(t))."""
-        t = np.asarray(t, float)
-        if self.kind == "segment":
-            return np.array([np.interp(t, self.eval_times, p) for p in self.points])
-        s = np.clip((t - self.t0) / self.T, 0.0, 1.0)
-        element = element_of(self.bounds, s)
-        lo, hi = self.bounds[element], self.bounds[element + 1]
+        s = np.clip((np.asarray(t, float) - self.t0) / self.T, 0.0, 1.0)
+        bounds = self.grid.bounds
+        element = element_of(bounds, s)
+        lo, hi = bounds[element], bounds[element + 1]
         rows, elements, nc = self.coefficients.shape
         basis = chebyshev.chebvander(2.0 * (s - lo) / (hi - lo) - 1.0, nc - 1)
         every = (self.coefficients.reshape(-1, nc) @ basis.T).reshape(rows, elements, -1)   # each element's polynomial everywhere
@@ -176,11 +168,12 @@ def _lower_bounds(curves: list[Interpolant], shape: Ball | Polytope, first: np.n
     spatial boxes of two pieces of the two vehicles whose time windows overlap (infinite when none
     do). Coarse to fine: boxes of groups of pieces first, finer ones only for the pairs whose bound
     is still below ``threshold``."""
-    pieces = max(len(c.windows) for c in curves)
-    last = [np.minimum(np.arange(pieces), len(c.windows) - 1) for c in curves]   # repeat a short vehicle's last piece
-    windows = np.array([c.windows[k] for c, k in zip(curves, last)])             # N × pieces × 2
-    low = np.array([c.boxes[0][:, k] for c, k in zip(curves, last)])             # N × dims × pieces
-    high = np.array([c.boxes[1][:, k] for c, k in zip(curves, last)])
+    bounds = [c.piece_bounds for c in curves]
+    pieces = max(len(w) for w, _, _ in bounds)
+    last = [np.minimum(np.arange(pieces), len(w) - 1) for w, _, _ in bounds]   # repeat a short vehicle's last piece
+    windows = np.array([w[k] for (w, _, _), k in zip(bounds, last)])           # N × pieces × 2
+    low = np.array([lo[:, k] for (_, lo, _), k in zip(bounds, last)])          # N × dims × pieces
+    high = np.array([hi[:, k] for (_, _, hi), k in zip(bounds, last)])
     halfwidths = np.abs(shape.vertices).max(axis=0) if isinstance(shape, Polytope) else None
     bound = np.full(len(first), np.inf)
     live = np.arange(len(first))
@@ -224,7 +217,7 @@ def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_inter
     samples below the threshold.
     """
     first, second = np.triu_indices(len(trajs), 1)
-    curves = [Interpolant(tr, spec.axes, "poly") for tr in trajs]
+    curves = [Interpolant(tr, spec.axes) for tr in trajs]
     if threshold is not None:
         slack = threshold * (1.0 + 1e-9)
         near = _lower_bounds(curves, zone_shape(spec), first, second, slack) < slack
@@ -336,7 +329,9 @@ def _obstacle_gauges(trajs: list[Trajectory], obstacles: tuple[ObstacleSpec, ...
     shapes = [obstacle_shape(obs) for obs in obstacles]
     for v, tr in enumerate(trajs):
         times = vehicle_times(tr, points_per_interval)
-        states = {kind: Interpolant(tr, tr.model.state_names, kind)(times) for kind in kinds}
+        names = tr.model.state_names
+        states = {kind: tr.segment_positions(times, names) if kind == "segment" else Interpolant(tr, names)(times)
+                  for kind in kinds}
         for o, (obs, shape) in enumerate(zip(obstacles, shapes)):
             active = np.ones(len(times), bool) if obs.time is None else (times >= obs.time[0]) & (times <= obs.time[1])
             t = times[active]

@@ -171,10 +171,8 @@ def test_dense_samples_of_every_pair_cover_every_interval_of_both():
 def test_prepared_interpolants_match_the_trajectory_interpolants():
     t = np.linspace(-3.0, 40.0, 3001)  # also outside the horizons, where both clamp
     for tr in _random_vehicles():
-        np.testing.assert_allclose(checks.Interpolant(tr, ("x", "y"), "poly")(t), tr.poly_positions(t, ("x", "y")),
+        np.testing.assert_allclose(checks.Interpolant(tr, ("x", "y"))(t), tr.poly_positions(t, ("x", "y")),
                                    rtol=0, atol=1e-11)
-        np.testing.assert_allclose(checks.Interpolant(tr, ("x", "y"), "segment")(t),
-                                   tr.segment_positions(t, ("x", "y")), rtol=0, atol=1e-12)
 
 
 def test_separation_agrees_with_a_per_pair_reference(monkeypatch):
@@ -211,14 +209,15 @@ def test_piece_boxes_bound_every_pair_from_below_and_hold_their_pieces():
     for spec in (SEPARATION, SeparationSpec("box", 1.5, ("x", "y"), False, 0.0)):
         out = checks.separation(trajs, spec)
         first, second = np.triu_indices(len(trajs), 1)
-        curves = [checks.Interpolant(tr, spec.axes, "poly") for tr in trajs]
+        curves = [checks.Interpolant(tr, spec.axes) for tr in trajs]
         bound = checks._lower_bounds(curves, checks.zone_shape(spec), first, second, np.inf)
         sampled = np.array([out["pairs"][f"{trajs[a].name}-{trajs[b].name}"]["poly"] for a, b in zip(first, second)])
         assert np.all(bound <= sampled + 1e-12)
         assert np.any(np.isfinite(bound) & (bound > 0))  # not trivially zero: far pairs are told apart
         for tr in trajs:
-            curve = checks.Interpolant(tr, spec.axes, "poly")
-            for (start, end), low, high in zip(curve.windows, curve.boxes[0].T, curve.boxes[1].T):
+            curve = checks.Interpolant(tr, spec.axes)
+            windows, lows, highs = curve.piece_bounds
+            for (start, end), low, high in zip(windows, lows.T, highs.T):
                 values = curve(np.linspace(start, end, 501))
                 assert np.all(values >= low[:, None] - 1e-12) and np.all(values <= high[:, None] + 1e-12)
 
@@ -228,7 +227,7 @@ def test_violations_skip_only_pairs_that_cannot_fall_below_the_threshold(monkeyp
     trajs = _random_vehicles() + [far]
     lowest = checks.separation(trajs, SEPARATION)["min_ratio_poly"]
     first, second = np.triu_indices(len(trajs), 1)
-    curves = [checks.Interpolant(tr, SEPARATION.axes, "poly") for tr in trajs]
+    curves = [checks.Interpolant(tr, SEPARATION.axes) for tr in trajs]
     bound = checks._lower_bounds(curves, checks.zone_shape(SEPARATION), first, second, np.inf)
     assert np.any(np.isfinite(bound) & (bound >= 0.99))  # a pair that meets the others is skipped
     for threshold in (lowest + 1e-9, 0.99, 1.5, 3.0):
