@@ -63,9 +63,14 @@ class SolverProfile:
 
 # Start at the given point and multipliers with a barrier parameter below the default tolerance and
 # tiny pushes off the bounds: a point that was optimal stays so, and is confirmed in a few iterations
-# (Table I: 32, 32, 57 iterations cold, 8, 6, 5 warm).
+# (Table I: 169, 32, 57 iterations cold, 2, 2, 1 warm). Ipopt 3.11 pushes the slacks of inequality
+# rows by bound_push and bound_frac even in a warm start, and relaxes every bound by
+# bound_relax_factor: at Table I case 2's active pair rows (multipliers of 1.2e4) the default 1e-2
+# push made the starting complementarity 120 and the 1e-8 relaxation 1.2e-4 (7, 25, 4 iterations
+# warm); without both it is 1.2e-6.
 _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_start_bound_push": "1e-10",
-                     "warm_start_mult_bound_push": "1e-10"}
+                     "warm_start_mult_bound_push": "1e-10", "bound_push": "1e-10", "bound_frac": "1e-10",
+                     "bound_relax_factor": "0"}
 # Avoidance in rounds: the adaptive barrier update converges where the monotone one stalls on
 # large encounters with explicit evaluation states (a ring of 8: 3000 iterations without a
 # solution, 119 + 22 with it). The refined rounds of large encounters end in a tail where the
@@ -84,7 +89,11 @@ _ROUNDS = {"mu_strategy": "adaptive", "tol": "1e-5", "constr_viol_tol": "1e-6", 
 # multipliers). The driver's ldlt then orders by METIS: with its AMD order the warm-started
 # factorizations crawl (crossing traffic of 50: 58 s for 24 iterations against 0.9 s). Small pushes
 # keep the point where it was; mu_init serves the monotone retry (the adaptive update chooses its own).
-_ROUNDS_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_mult_bound_push": "1e-6"}
+# That point is not optimal for the new NLP, so slacks and bounds are treated as in a cold start
+# (Ipopt's defaults): without the relaxation, crossing traffic of 100 took 362, 359 and 338
+# iterations over seeds 0-2 (327, 324, 342 with it) and a ring of 30 719 (649).
+_ROUNDS_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_mult_bound_push": "1e-6",
+                "bound_push": "1e-2", "bound_frac": "1e-2", "bound_relax_factor": "1e-8"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
     # KKT systems MUMPS spends most of its time in per-call overhead. Where a round ends in a too

@@ -345,7 +345,7 @@ def test_warm_start_options_come_from_the_profile_and_never_override():
     previous = object()
     assert solvers.solver_arguments(ipopt, {"tol": 1e-9}, None, previous) == (
         ["tol=1e-09", "warm_start_init_point=yes", "mu_init=1e-09", "warm_start_bound_push=1e-10",
-         "warm_start_mult_bound_push=1e-10"], None)
+         "warm_start_mult_bound_push=1e-10", "bound_push=1e-10", "bound_frac=1e-10", "bound_relax_factor=0"], None)
     assert solvers.solver_arguments(ipopt, ["warm_start_init_point=no", "mu_init=0.1"], None, previous)[0][:3] == [
         "warm_start_init_point=no", "mu_init=0.1", "warm_start_bound_push=1e-10"]
     assert solvers.solver_arguments(generic, None, None, previous) == ([], None)
