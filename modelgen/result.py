@@ -62,6 +62,10 @@ class Status(enum.Enum):
         return self in (Status.SOLVED, Status.SOLVED_DOUBTFUL)
 
 
+# The solve_result_num that Ipopt's AMPL driver (and ours) writes for its iteration limit; 401-403
+# are the CPU-time, wall-time and user limits.
+ITERATION_LIMIT = 400
+
 _STATUS_BY_HUNDRED = (Status.SOLVED, Status.SOLVED_DOUBTFUL, Status.INFEASIBLE,
                       Status.UNBOUNDED, Status.LIMIT, Status.FAILURE)
 

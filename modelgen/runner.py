@@ -46,7 +46,7 @@ class SolverProfile:
     ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win),
     and ``rounds_options`` further defaults when their avoidance is solved in rounds;
     ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
-    without a solution (status ``failure`` or ``infeasible``); ``rounds_warm_options`` are defaults
+    without a solution (status ``failure`` or ``infeasible``, or the iteration limit); ``rounds_warm_options`` are defaults
     for a round that starts from the previous round's primal-dual point (they win over the other
     defaults, the scenario's and the user's options win over them).
     """

@@ -31,7 +31,7 @@ import numpy as np
 
 from modelgen import solvers
 from modelgen.errors import ModelgenError, SolverTimeoutError
-from modelgen.result import Result, WarmStart
+from modelgen.result import ITERATION_LIMIT, Result, WarmStart
 from modelgen.runner import STOP_GRACE_S, SolverProfile
 from modelgen.trajectory import checks, initial, problem, refine, rounds
 from modelgen.trajectory.nodes import make_grid
@@ -396,18 +396,23 @@ class _Case:
             self.options.comments and not self.options.binary), lambda m: f"{m.nl_path} (round {self.round})")
         options = self.solver_options if start is None else self.warm_options
         self.result = self.run_solver(nlmap, options, start)
+        attempts = 1
         retry = {**options, **self.profile.retry_options}
-        if self.result.status.word in ("failure", "infeasible") and retry != options:
+        if _worth_retrying(self.result) and retry != options:
             self.report("solve", f"round {self.round}: {_solve_line(self.result)}; again with "
                         + ", ".join(f"{k}={v}" for k, v in self.profile.retry_options.items()), self.result.times["solve"])
             self.result = self.run_solver(nlmap, retry, start)
+            attempts = 2
         self.history.append({"round": self.round, "pairs_in_nlp": prob.n_pair_intervals,
                              "eval_points": int(sum(v.ne for v in prob.vehicles)), "status": self.result.status.word,
                              "iterations": self.result.iterations, "solver_time_s": self.result.solver_time_s,
-                             "kkt_s": self.result.kkt_s})
+                             "kkt_s": self.result.kkt_s, "attempts": attempts})
         self.report("solve", f"round {self.round}: {_solve_line(self.result)}", self.result.times["solve"])
-        if self.result.status.word == "limit":
-            self.limit = {"seconds": self.options.time_limit, "stage": "solve", "message": self.result.message}
+        if self.result.solve_result_num == ITERATION_LIMIT:
+            self.limit = {"kind": "iterations", "stage": "solve", "message": self.result.message}
+        elif self.result.status.word == "limit":
+            self.limit = {"kind": "time", "seconds": self.options.time_limit, "stage": "solve",
+                          "message": self.result.message}
         self.read_back()
 
     def run_solver(self, nlmap: Any, options: dict[str, Any], start: WarmStart | None) -> Result:
@@ -496,7 +501,7 @@ class _Case:
     def limit_reached(self, message: str) -> None:
         """Record where the limit struck; whatever point was read back before it stays in the result."""
         if self.limit is None:
-            self.limit = {"seconds": self.options.time_limit, "stage": self.stage, "message": message}
+            self.limit = {"kind": "time", "seconds": self.options.time_limit, "stage": self.stage, "message": message}
         self.report("limit", message, time.perf_counter() - self.start)
 
     def doubtful(self, status: str) -> str:
@@ -540,6 +545,19 @@ class _Case:
             outcome.files["results"] = str(self.out / "results.json")
             _write_json(self.out / "results.json", outcome.to_json())
         return outcome
+
+
+def _worth_retrying(result: Result) -> bool:
+    """A solve that ended without a solution for a reason other options may avoid: a failure, a
+    local infeasibility, or Ipopt's iteration limit (not the wall-clock limit, which a retry could
+    only reach again).
+
+    A stall at the iteration limit is a path the barrier update took: random encounter 24 from
+    potential fields ends its first solve with the adaptive update at 3,000 iterations, the
+    regularisation at 1e8-1e14 and the dual infeasibility at 0.06; the monotone update solves it in
+    23 iterations.
+    """
+    return result.status.word in ("failure", "infeasible") or result.solve_result_num == ITERATION_LIMIT
 
 
 def check_all(sc: Scenario, trajs: list[Trajectory]) -> dict[str, Any]:

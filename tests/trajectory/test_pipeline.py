@@ -68,10 +68,30 @@ def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(t
     outcome = solve_scenario(ring, options)
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and written["solve_result_num"] == 402
-    assert written["has_point"] and written["limit"]["stage"] == "solve"
+    assert written["has_point"] and written["limit"]["stage"] == "solve" and written["limit"]["kind"] == "time"
     assert written["min_separation_ratio"] is not None and len(written["trajectories"]) == 12
     assert "plots" not in written["times"]   # no figures once the time is up
     assert outcome.wall_time_s - outcome.times["checks"] < limit + 4.0   # the solver stopped at the limit
+
+
+def test_the_iteration_limit_is_retried_with_the_profiles_other_options_and_reported_as_such(tmp_path):
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True,
+                                                          solver_options={"max_iter": 3}))
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["status"] == "limit" and written["solve_result_num"] == 400
+    assert written["limit"]["kind"] == "iterations" and "seconds" not in written["limit"]
+    assert [r["attempts"] for r in written["rounds"]] == [2]
+    assert outcome.iterations == 6   # both attempts count
+
+
+def test_a_stall_at_the_iteration_limit_is_solved_by_the_retry(tmp_path):
+    """Random encounter 24 from potential fields: the adaptive barrier update stalls (3,000 iterations
+    at a dual infeasibility of 0.06), the monotone retry solves it to the straight-line start's optimum."""
+    encounter = generators.build("random", seed=24, initial="potential")
+    outcome = solve_scenario(encounter, SolveOptions(out_dir=tmp_path, plots=False, comments=False))
+    assert outcome.status == "solved" and outcome.limit is None
+    straight = solve_scenario(generators.build("random", seed=24, initial="straight"), SolveOptions(plots=False))
+    assert outcome.objective_scaled == pytest.approx(straight.objective_scaled, rel=1e-5)
 
 
 def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
