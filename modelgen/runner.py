@@ -96,10 +96,16 @@ _ROUNDS_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_
                 "bound_push": "1e-2", "bound_frac": "1e-2", "bound_relax_factor": "1e-8"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
-    # KKT systems MUMPS spends most of its time in per-call overhead. Where a round ends in a too
-    # small search direction (a ring of 4), the monotone barrier update finishes the job.
+    # KKT systems MUMPS spends most of its time in per-call overhead. A round that ends without a
+    # solution is retried with the monotone barrier update (a ring of 4 ended in a too small search
+    # direction) and ldlt's METIS order: the five of 2,000 random encounters that the monotone
+    # update alone left unsolved (failed restoration phases, too small directions, a stall at the
+    # iteration limit) came after the AMD order had spent its re-orders, pivots kept cancelling and
+    # Ipopt regularized at each; each solves with the METIS order's maximum matching. The AMD order stays the first choice: it
+    # solves Table I in fewer iterations (case 3: 64 against 84).
     "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
-                             _ROUNDS, {"mu_strategy": "monotone"}, {**_ROUNDS_WARM, "ldlt_ordering": "metis"}),
+                             _ROUNDS, {"mu_strategy": "monotone", "ldlt_ordering": "metis"},
+                             {**_ROUNDS_WARM, "ldlt_ordering": "metis"}),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
     "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, _ROUNDS, {"mu_strategy": "monotone"},
                            _ROUNDS_WARM),

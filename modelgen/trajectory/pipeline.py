@@ -552,10 +552,10 @@ def _worth_retrying(result: Result) -> bool:
     local infeasibility, or Ipopt's iteration limit (not the wall-clock limit, which a retry could
     only reach again).
 
-    A stall at the iteration limit is a path the barrier update took: random encounter 24 from
-    potential fields ends its first solve with the adaptive update at 3,000 iterations, the
-    regularisation at 1e8-1e14 and the dual infeasibility at 0.06; the monotone update solves it in
-    23 iterations.
+    Random encounter 24 from potential fields ends its first solve at 3,000 iterations, the
+    regularisation at 1e8-1e14 and the dual infeasibility at 0.06 (ldlt reported 1,982 of 8,095
+    matrices singular); the retry (for the bundled driver the METIS order and the monotone barrier
+    update, see :mod:`modelgen.runner`) solves it in 22.
     """
     return result.status.word in ("failure", "infeasible") or result.solve_result_num == ITERATION_LIMIT
 

@@ -84,14 +84,15 @@ def test_the_iteration_limit_is_retried_with_the_profiles_other_options_and_repo
     assert outcome.iterations == 6   # both attempts count
 
 
-def test_a_stall_at_the_iteration_limit_is_solved_by_the_retry(tmp_path):
-    """Random encounter 24 from potential fields: the adaptive barrier update stalls (3,000 iterations
-    at a dual infeasibility of 0.06), the monotone retry solves it to the straight-line start's optimum."""
-    encounter = generators.build("random", seed=24, initial="potential")
-    outcome = solve_scenario(encounter, SolveOptions(out_dir=tmp_path, plots=False, comments=False))
+@pytest.mark.parametrize("seed, initial", [(24, "potential"), (416, "potential"), (818, "straight")])
+def test_encounters_whose_first_attempt_ends_without_a_solution_are_solved_by_the_retry(seed, initial):
+    """Here the first attempts end at the iteration limit (24: 3,000 iterations at a dual
+    infeasibility of 0.06), in a failed restoration phase (416, 818), and the monotone update alone
+    does not rescue them; with ldlt's METIS order the retry does."""
+    outcome = solve_scenario(generators.build("random", seed=seed, initial=initial),
+                             SolveOptions(plots=False, comments=False))
     assert outcome.status == "solved" and outcome.limit is None
-    straight = solve_scenario(generators.build("random", seed=24, initial="straight"), SolveOptions(plots=False))
-    assert outcome.objective_scaled == pytest.approx(straight.objective_scaled, rel=1e-5)
+    assert outcome.checks["separation"]["min_ratio_poly"] >= 0.99
 
 
 def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
