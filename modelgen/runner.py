@@ -46,8 +46,8 @@ class SolverProfile:
     ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win),
     and ``rounds_options`` further defaults when their avoidance is solved in rounds;
     ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
-    without a solution (status ``failure`` or ``infeasible``, or the iteration limit); ``rounds_warm_options`` are defaults
-    for a round that starts from the previous round's primal-dual point (they win over the other
+    without a solution (status ``failure`` or ``infeasible``, or the iteration limit);
+    ``rounds_warm_options`` are defaults for a round that starts from the previous round's primal-dual point (they win over the other
     defaults, the scenario's and the user's options win over them).
     """
 
@@ -101,8 +101,8 @@ PROFILES: dict[str, SolverProfile] = {
     # direction) and ldlt's METIS order: the five of 2,000 random encounters that the monotone
     # update alone left unsolved (failed restoration phases, too small directions, a stall at the
     # iteration limit) came after the AMD order had spent its re-orders, pivots kept cancelling and
-    # Ipopt regularized at each; each solves with the METIS order's maximum matching. The AMD order stays the first choice: it
-    # solves Table I in fewer iterations (case 3: 64 against 84).
+    # Ipopt regularized at each; each solves with the METIS order's maximum matching. The AMD order
+    # stays the first choice: it solves Table I in fewer iterations (case 3: 64 against 84).
     "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
                              _ROUNDS, {"mu_strategy": "monotone", "ldlt_ordering": "metis"},
                              {**_ROUNDS_WARM, "ldlt_ordering": "metis"}),

@@ -550,12 +550,8 @@ class _Case:
 def _worth_retrying(result: Result) -> bool:
     """A solve that ended without a solution for a reason other options may avoid: a failure, a
     local infeasibility, or Ipopt's iteration limit (not the wall-clock limit, which a retry could
-    only reach again).
-
-    Random encounter 24 from potential fields ends its first solve at 3,000 iterations, the
-    regularisation at 1e8-1e14 and the dual infeasibility at 0.06 (ldlt reported 1,982 of 8,095
-    matrices singular); the retry (for the bundled driver the METIS order and the monotone barrier
-    update, see :mod:`modelgen.runner`) solves it in 22.
+    only reach again). Which options the retry changes, and why, is the profile's affair
+    (:data:`modelgen.runner.PROFILES`).
     """
     return result.status.word in ("failure", "infeasible") or result.solve_result_num == ITERATION_LIMIT
 
