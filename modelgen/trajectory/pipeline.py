@@ -408,12 +408,21 @@ class _Case:
                              "iterations": self.result.iterations, "solver_time_s": self.result.solver_time_s,
                              "kkt_s": self.result.kkt_s, "attempts": attempts})
         self.report("solve", f"round {self.round}: {_solve_line(self.result)}", self.result.times["solve"])
-        if self.result.solve_result_num == ITERATION_LIMIT:
-            self.limit = {"kind": "iterations", "stage": "solve", "message": self.result.message}
-        elif self.result.status.word == "limit":
-            self.limit = {"kind": "time", "seconds": self.options.time_limit, "stage": "solve",
-                          "message": self.result.message}
+        if self.result.status.word == "limit":
+            self.limit = self.solver_limit()
         self.read_back()
+
+    def solver_limit(self) -> dict[str, Any]:
+        """What stopped a solve that ended at a limit: ``iterations`` (Ipopt's iteration limit, after
+        the retry), ``time`` (the case's limit, which the solver was given as its own), or ``solver``
+        (any other limit or stop: the solver's CPU-time limit, a wall-time limit of the user's, a
+        signal the pipeline did not send; its message says which)."""
+        entry = {"stage": "solve", "message": self.result.message}
+        if self.result.solve_result_num == ITERATION_LIMIT:
+            return {"kind": "iterations", **entry}
+        if self.deadline is not None and self.remaining() <= 0:
+            return {"kind": "time", "seconds": self.options.time_limit, **entry}
+        return {"kind": "solver", **entry}
 
     def run_solver(self, nlmap: Any, options: dict[str, Any], start: WarmStart | None) -> Result:
         """The solver on the written NLP, with what is left of the time limit; its time and iterations count."""

@@ -84,6 +84,16 @@ def test_the_iteration_limit_is_retried_with_the_profiles_other_options_and_repo
     assert outcome.iterations == 6   # both attempts count
 
 
+@pytest.mark.parametrize("limit, code", [("max_cpu_time", 401), ("max_wall_time", 402)])
+def test_a_limit_the_solver_was_given_by_the_user_is_the_solvers_not_the_cases(tmp_path, limit, code):
+    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True,
+                                                solver_options={limit: 1e-9}))
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["status"] == "limit" and written["solve_result_num"] == code
+    assert written["limit"]["kind"] == "solver" and "seconds" not in written["limit"]
+    assert [r["attempts"] for r in written["rounds"]] == [1]   # only the iteration limit is retried
+
+
 @pytest.mark.parametrize("seed, initial", [(24, "potential"), (416, "potential"), (818, "straight")])
 def test_encounters_whose_first_attempt_ends_without_a_solution_are_solved_by_the_retry(seed, initial):
     """Here the first attempts end at the iteration limit (24: 3,000 iterations at a dual
@@ -100,6 +110,7 @@ def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and not written["has_point"]
     assert written["limit"]["stage"] == "initial"
+    assert written["limit"]["kind"] == "time" and written["limit"]["seconds"] == 0.0
     assert "no point was computed" in written["limit"]["message"]
     assert written["trajectories"] == {} and written["min_separation_ratio"] is None
 
