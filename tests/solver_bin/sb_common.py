@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -168,22 +169,36 @@ SLOW_SOLVE = ("max_iter=100000000", "mu_strategy=monotone", "mu_init=1e4", "mu_l
               "mu_superlinear_decrease_power=1.0001", "mu_allow_fast_monotone_decrease=no", "acceptable_iter=0")
 
 
-def signal_after(cmd: list[str], delay: float, sig: int, env=None, timeout: float = 60) -> tuple[float, str, str, int]:
+def signal_after(cmd: list[str], delay: float, sig: int, env=None, timeout: float = 60,
+                 after_line: str | None = None) -> tuple[float, str, str, int]:
     """Runs cmd, sends it sig after delay seconds (it must still be running), waits for it to end.
+    With ``after_line`` (a regular expression) the delay counts from the first line of stdout that
+    matches it, so that the signal lands in a phase however fast the machine runs the ones before.
     Returns (seconds from the signal to the end, stdout, stderr, exit status)."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, errors="replace",
                             env=env)
     try:
+        before = _lines_until(proc, after_line) if after_line else ""
         time.sleep(delay)
         assert proc.poll() is None, f"ended before the signal: {proc.communicate()}"
         t0 = time.monotonic()
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=timeout)
-        return time.monotonic() - t0, out, err, proc.returncode
+        return time.monotonic() - t0, before + out, err, proc.returncode
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
+
+
+def _lines_until(proc: subprocess.Popen, pattern: str) -> str:
+    """The lines of proc's stdout up to and including the first one that matches ``pattern``."""
+    seen = []
+    for line in proc.stdout:
+        seen.append(line)
+        if re.search(pattern, line):
+            return "".join(seen)
+    raise AssertionError(f"ended before a line matching {pattern!r}: {''.join(seen)}{proc.communicate()}")
 
 
 def eval_at_x0(driver: Path, nl) -> dict:

@@ -165,17 +165,24 @@ def test_signal_during_the_iterations(driver, tmp_path, sig):
     assert any(d != 0 for d in sol.duals)
 
 
-@pytest.mark.parametrize("phase,delay,sig", [
-    ("large", 0.3, signal.SIGTERM),   # reading the .nl
-    ("dense", 0.5, signal.SIGINT),    # the evaluator's set-up
-    ("dense", 4.0, signal.SIGTERM),   # inside the first factorization
+# Iteration 0's line comes before the first factorization (the dense file has no constraints, so no
+# factorization computes initial multipliers); here the first step's factorizations took 1.7 s.
+ITERATION_0 = r"^\s*0\s"
+
+
+@pytest.mark.parametrize("phase,delay,sig,after_line", [
+    ("large", 0.3, signal.SIGTERM, None),          # reading the .nl
+    ("dense", 0.5, signal.SIGINT, None),           # the evaluator's set-up
+    ("dense", 0.3, signal.SIGTERM, ITERATION_0),   # inside the first factorization
 ], ids=["reading", "set-up", "factorization"])
-def test_signal_in_a_phase_that_never_calls_back(driver, tmp_path, slow_files, phase, delay, sig):
+def test_signal_in_a_phase_that_never_calls_back(driver, tmp_path, slow_files, phase, delay, sig, after_line):
     """The watchdog writes the .sol itself (x0, or zeros before the x segment is read) about a second
     after the signal, unless the main thread reaches a checkpoint first."""
     nl, n = slow_files[phase]
     solpath = tmp_path / "out.sol"
-    after, out, err, status = signal_after([str(driver), str(nl), "-AMPL", "-o", str(solpath), *QUIET], delay, sig)
+    quiet = QUIET if after_line is None else ("sb=yes", "print_level=5")
+    after, out, err, status = signal_after([str(driver), str(nl), "-AMPL", "-o", str(solpath), *quiet], delay, sig,
+                                           after_line=after_line)
     assert status == 0, err
     assert after < 2.0
     check_stopped_sol(solpath, 403, f"Stopped by the user ({sig.name})", n)
@@ -187,10 +194,12 @@ def test_max_wall_time_counts_reading_and_set_up(driver, tmp_path, slow_files, p
     r = run(driver, nl, "--eval-only")
     assert r.returncode == 0, r.stderr
     before_solve = json.loads(r.stdout)
-    assert before_solve["t_read"] + before_solve["t_setup"] > 1.0   # the limit passes before Ipopt starts
+    before = before_solve["t_read"] + before_solve["t_setup"]
+    assert before > 0.4   # long enough for a limit inside it to be measured
+    limit = before / 2   # the limit passes before Ipopt starts, however fast the machine
     solpath = tmp_path / "out.sol"
     t0 = time.monotonic()
-    r = run(driver, nl, "-AMPL", "-o", str(solpath), *QUIET, "max_wall_time=1")
+    r = run(driver, nl, "-AMPL", "-o", str(solpath), *QUIET, f"max_wall_time={limit:.3f}")
     assert r.returncode == 0, r.stderr
-    assert time.monotonic() - t0 < 3.0
+    assert time.monotonic() - t0 < limit + 2.0
     check_stopped_sol(solpath, 402, "Maximum wall time exceeded", n)
