@@ -47,8 +47,9 @@ class SolverProfile:
     and ``rounds_options`` further defaults when their avoidance is solved in rounds;
     ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
     without a solution (status ``failure`` or ``infeasible``, or the iteration limit);
-    ``rounds_warm_options`` are defaults for a round that starts from the previous round's primal-dual point (they win over the other
-    defaults, the scenario's and the user's options win over them).
+    ``rounds_warm_options`` are defaults for a round that starts from the previous round's
+    primal-dual point (they win over the other defaults, the scenario's and the user's options win
+    over them).
     """
 
     name: str

@@ -180,8 +180,8 @@ def test_signal_in_a_phase_that_never_calls_back(driver, tmp_path, slow_files, p
     after the signal, unless the main thread reaches a checkpoint first."""
     nl, n = slow_files[phase]
     solpath = tmp_path / "out.sol"
-    quiet = QUIET if after_line is None else ("sb=yes", "print_level=5")
-    after, out, err, status = signal_after([str(driver), str(nl), "-AMPL", "-o", str(solpath), *quiet], delay, sig,
+    printing = QUIET if after_line is None else ("sb=yes", "print_level=5")   # the iteration lines
+    after, out, err, status = signal_after([str(driver), str(nl), "-AMPL", "-o", str(solpath), *printing], delay, sig,
                                            after_line=after_line)
     assert status == 0, err
     assert after < 2.0
