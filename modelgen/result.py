@@ -137,6 +137,7 @@ class Result:
     constraints: dict[str, tuple[int, tuple[int, ...]]] = field(default_factory=dict)
     var_perm: np.ndarray | None = None
     con_perm: np.ndarray | None = None
+    absent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def value(self, var: Any) -> np.ndarray:
         """Values of a VarArray (or of the variable array with that name), shaped like it."""
@@ -149,14 +150,19 @@ class Result:
     def suffix(self, name: str, target: str = "var") -> np.ndarray:
         """A suffix the solver returned, over all variables (``var``) or constraints (``con``) in model order.
 
-        Zero where the solver listed no value; NaN everywhere when it returned no such suffix.
+        Zero where the solver listed no value and for variables not in the file (fixed or unused);
+        NaN everywhere when it returned no such suffix.
         """
         size, perm = (self.x_flat.size, self.var_perm) if target == "var" else (self.duals_flat.size, self.con_perm)
         found = self.sol.suffix(name, target)
         if found is None:
             return np.full(size, np.nan)
-        values = found.dense(size).astype(float)
-        return _to_model_order(values, size, np.arange(size) if perm is None else perm, size)
+        returned = size if perm is None else len(perm)
+        values = _to_model_order(found.dense(returned).astype(float), returned,
+                                 np.arange(size) if perm is None else perm, size)
+        if target == "var":
+            values[self.absent] = 0.0
+        return values
 
     @property
     def kkt_s(self) -> float | None:
@@ -250,11 +256,17 @@ def objective_at(problem: Any, sol: SolFile) -> float | None:
 
 
 def from_sol(run: SolverRun, sol: SolFile, solver: Path, objective: float | None, times: dict[str, float | None],
-             var_perm: np.ndarray | None = None, con_perm: np.ndarray | None = None, **layout: Any) -> Result:
-    """The Result of a run: values in model order through ``var_perm``/``con_perm`` (``.nl`` order without them)."""
+             var_perm: np.ndarray | None = None, con_perm: np.ndarray | None = None,
+             absent: np.ndarray | None = None, absent_values: np.ndarray | None = None, **layout: Any) -> Result:
+    """The Result of a run: values in model order through ``var_perm``/``con_perm`` (``.nl`` order without them);
+    ``absent`` model variables, not in the file, take ``absent_values`` when the solver returned a point."""
     n_vars, n_cons = sol.n_vars, sol.n_cons
-    x = _to_model_order(sol.primals, sol.n_primals, np.arange(n_vars) if var_perm is None else var_perm, n_vars)
+    absent = np.zeros(0, dtype=np.int64) if absent is None else np.asarray(absent, dtype=np.int64)
+    x = _to_model_order(sol.primals, sol.n_primals, np.arange(n_vars) if var_perm is None else var_perm,
+                        n_vars + len(absent))
+    if sol.n_primals and len(absent):
+        x[absent] = absent_values
     y = _to_model_order(sol.duals, sol.n_duals, np.arange(n_cons) if con_perm is None else con_perm, n_cons)
     return Result(status_from_code(sol.solve_result_num), sol.solve_result_num, sol.message, objective,
                   run.iterations, run.solver_time_s, times, run.log, x, y, sol, solver, run.timed_out,
-                  var_perm=var_perm, con_perm=con_perm, **layout)
+                  var_perm=var_perm, con_perm=con_perm, absent=absent, **layout)

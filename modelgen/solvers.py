@@ -129,7 +129,7 @@ def solve_written(model: Any, nlmap: NLMap, solver: Path, options: Mapping[str, 
     run = _run_keeping_log(nlmap.nl_path, solver, arguments, hard_limit, log, stub, stop_grace)
     start = time.perf_counter()
     sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
-    result = from_sol(run, sol, solver, None, {}, nlmap.var_perm, nlmap.con_perm,
+    result = from_sol(run, sol, solver, None, {}, nlmap.var_perm, nlmap.con_perm, nlmap.absent, nlmap.absent_values,
                       variables=nlmap.variables, constraints=nlmap.constraints)
     result.objective = model_objective(model, sol, result.x_flat)
     result.times = {"solve": run.wall_s, "read": time.perf_counter() - start}

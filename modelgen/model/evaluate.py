@@ -9,7 +9,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .expr import BINARY_FUNCTIONS, UNARY_FUNCTIONS, Apply, Const, Expr, Sum, VarRef
+from .expr import BINARY_FUNCTIONS, UNARY_FUNCTIONS, Apply, Const, Expr, GroupSum, Sum, VarRef, group_totals
 from .family import Affine
 from .model import Model
 
@@ -26,6 +26,8 @@ def evaluate(node: Expr, x: np.ndarray, functions: Mapping[str, Callable[..., An
         return x[node.index]
     if isinstance(node, Sum):
         return evaluate(node.arg, x, functions).sum(axis=-1)
+    if isinstance(node, GroupSum):
+        return group_totals(np.broadcast_to(evaluate(node.arg, x, functions), node.arg.shape), node.indptr).reshape(node.shape)
     assert isinstance(node, Apply)
     args = [evaluate(a, x, functions) for a in node.args]
     table = {**UNARY_FUNCTIONS, **BINARY_FUNCTIONS, **(functions or {})}

@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import numpy as np
+from scipy import sparse
 
 ArrayLike = Any
 
@@ -155,6 +156,58 @@ class Sum(Expr):
         self.terms = arg.shape[-1]
 
 
+class GroupSum(Expr):
+    """Sums of different lengths: element ``e`` (C order over ``shape``) is the sum of the terms
+    ``indptr[e] .. indptr[e+1]-1`` of ``arg``, a family of shape ``(T,)`` holding every term once.
+
+    This is AMPL's ``sum {k in K: group[k] = b} t[k]`` for every ``b``: a bus summing over its own
+    branches. The terms live in their own index space, so no element is padded to the longest.
+    """
+
+    def __init__(self, arg: Expr, indptr: np.ndarray, shape: tuple[int, ...]):
+        self.arg = arg
+        self.indptr = np.asarray(indptr, dtype=np.int64)
+        self.shape = tuple(shape)
+        if arg.ndim != 1 or len(self.indptr) != int(np.prod(self.shape, dtype=np.int64)) + 1:
+            raise ValueError("GroupSum: the terms must be one axis and indptr one entry per element plus one")
+
+    @property
+    def counts(self) -> np.ndarray:
+        """The number of terms of every element, flat in C order."""
+        return np.diff(self.indptr)
+
+    def regroup(self, elements: np.ndarray) -> GroupSum:
+        """The sums of ``elements`` (flat element numbers, any shape): terms gathered, none copied twice
+        unless an element is."""
+        elements = np.asarray(elements, dtype=np.int64)
+        counts = self.counts[elements.reshape(-1)]
+        indptr = np.zeros(len(counts) + 1, dtype=np.int64)
+        np.cumsum(counts, out=indptr[1:])
+        terms = ragged_ranges(self.indptr[elements.reshape(-1)], counts)
+        arg = map_leaves(self.arg, lambda a, extra: a[terms])
+        return GroupSum(arg, indptr, elements.shape)
+
+
+def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``concatenate([arange(s, s + c) for s, c in zip(starts, counts)])`` without a Python loop."""
+    total = int(counts.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    return np.repeat(np.asarray(starts, dtype=np.int64) - offsets, counts) + np.arange(total)
+
+
+def group_totals(values: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+    """``values[indptr[e]:indptr[e+1]].sum()`` for every ``e`` (0 for an empty range); works on object
+    arrays too, so another tool's expressions can be summed the same way."""
+    counts = np.diff(indptr)
+    totals = np.zeros(len(counts), dtype=values.dtype)
+    filled = counts > 0
+    if filled.any():
+        totals[filled] = np.add.reduceat(values, indptr[:-1][filled])
+    return totals
+
+
 class Relation:
     """``lo <= body <= hi`` for every instance; built by ``>=``, ``<=`` and ``==`` on expressions."""
 
@@ -240,6 +293,9 @@ def _map(node: Expr, fn: Callable[[np.ndarray, int], np.ndarray], full: tuple[in
         return Apply(node.op, tuple(_map(a, fn, full, extra) for a in node.args))
     if isinstance(node, Sum):
         return Sum(_map(node.arg, fn, full + (node.terms,), extra + 1))
+    if isinstance(node, GroupSum):
+        elements = np.arange(int(np.prod(node.shape, dtype=np.int64))).reshape(node.shape)
+        return node.regroup(fn(np.broadcast_to(elements, full), extra))
     raise TypeError(f"not an expression node: {type(node).__name__}")
 
 
@@ -251,7 +307,7 @@ def leaves(node: Expr) -> list[tuple[Expr, int]]:
         item, extra = stack.pop()
         if isinstance(item, Apply):
             stack.extend((a, extra) for a in reversed(item.args))
-        elif isinstance(item, Sum):
+        elif isinstance(item, (Sum, GroupSum)):
             stack.append((item.arg, extra + 1))
         else:
             out.append((item, extra))
@@ -297,8 +353,17 @@ def atan2(y: ArrayLike, x: ArrayLike) -> Any:
     return np.arctan2(y, x)
 
 
-def sum_(expr: ArrayLike, axis: int | tuple[int, ...] | None = None) -> Any:
-    """Sum over ``axis`` (all axes when None) of an expression family, or numpy's sum of numbers."""
+def sum_(expr: ArrayLike, axis: int | tuple[int, ...] | None = None, by: ArrayLike | None = None,
+         size: int | None = None) -> Any:
+    """Sum over ``axis`` (all axes when None) of an expression family, or numpy's sum of numbers.
+
+    With ``by``, a grouped sum: ``by[k]`` names the group of element ``k`` of ``axis`` (the last
+    axis by default) and the result has ``size`` groups there (``by.max() + 1`` by default), each
+    summing exactly its own elements; an empty group is 0. This is AMPL's
+    ``sum {k in K: by[k] = g} expr[k]`` for every ``g``.
+    """
+    if by is not None:
+        return _grouped_sum(expr, -1 if axis is None else axis, by, size)
     if not isinstance(expr, Expr):
         return np.sum(expr, axis=axis)
     axes = tuple(range(expr.ndim)) if axis is None else (axis,) if isinstance(axis, int) else tuple(axis)
@@ -318,23 +383,67 @@ def sum_(expr: ArrayLike, axis: int | tuple[int, ...] | None = None) -> Any:
     return Sum(moved)
 
 
+def _grouped_sum(expr: ArrayLike, axis: int, by: ArrayLike, size: int | None) -> Any:
+    """``sum_(expr, axis, by=by, size=size)``: the grouped axis moves to the end of the result."""
+    groups = np.asarray(by)
+    if groups.ndim != 1 or not np.issubdtype(groups.dtype, np.integer):
+        raise ValueError(f"sum: by must be a one-dimensional array of integer group numbers, got {groups.dtype} "
+                         f"of shape {groups.shape}")
+    n_groups = int(groups.max(initial=-1)) + 1 if size is None else int(size)
+    if len(groups) and (groups.min() < 0 or groups.max() >= n_groups):
+        raise ValueError(f"sum: group numbers must lie in 0 .. {n_groups - 1} (size={n_groups}), "
+                         f"got {int(groups.min())} .. {int(groups.max())}")
+    if not isinstance(expr, Expr):
+        values = np.moveaxis(np.asarray(expr, dtype=float), axis, -1)
+        out = np.zeros(values.shape[:-1] + (n_groups,))
+        np.add.at(out, (..., groups), values)
+        return out
+    axis = axis % expr.ndim if expr.ndim else 0
+    if expr.ndim == 0 or expr.shape[axis] != len(groups):
+        raise ValueError(f"sum: by has {len(groups)} group numbers for an axis of length "
+                         f"{expr.shape[axis] if expr.ndim else 0}")
+    moved = expr if axis == expr.ndim - 1 else expr.transpose(tuple(i for i in range(expr.ndim) if i != axis) + (axis,))
+    lead = moved.shape[:-1]
+    width = len(groups)
+    order = np.argsort(groups, kind="stable")
+    counts = np.bincount(groups, minlength=n_groups)
+    # element (s, g) sums the terms s*width + order[j] for the j of group g
+    terms = (np.arange(int(np.prod(lead, dtype=np.int64)))[:, None] * width + order).reshape(-1)
+    arg = map_leaves(moved, lambda a, extra: a.reshape((-1,) + a.shape[a.ndim - extra:])[terms])
+    counts = np.tile(counts, int(np.prod(lead, dtype=np.int64)))
+    indptr = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    return GroupSum(arg, indptr, lead + (n_groups,))
+
+
 def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
     """``matrix @ expr`` over the last axis of ``expr``: shape (..., n) -> (..., m) for an (m, n) matrix.
 
-    Structural zeros are left out: each row sums only over its non-zero columns (rows with fewer
-    are padded with zero weights), so a sparse interpolation or differentiation matrix does not
-    put every column into every instance.
+    Each row sums exactly its non-zero entries: rows that all have as many become one ``Sum``,
+    rows of different lengths (a scipy.sparse or dense matrix with structural zeros) a grouped sum,
+    so no zero-weighted term reaches the ``.nl`` file.
     """
-    a = np.asarray(matrix, dtype=float)
+    if sparse.issparse(matrix):
+        csr = sparse.csr_array(matrix)
+        csr.sum_duplicates()
+        csr.eliminate_zeros()
+        rows, cols, weights = np.repeat(np.arange(csr.shape[0]), np.diff(csr.indptr)), csr.indices, csr.data
+        shape = csr.shape
+    else:
+        a = np.asarray(matrix, dtype=float)
+        if a.ndim != 2:
+            raise ValueError(f"dot: the matrix must be two-dimensional, got shape {a.shape}")
+        rows, cols = np.nonzero(a)
+        weights, shape = a[rows, cols], a.shape
     if not isinstance(expr, Expr):
-        return np.einsum("mn,...n->...m", a, np.asarray(expr, dtype=float))
-    if a.ndim != 2 or a.shape[1] != expr.shape[-1]:
-        raise ValueError(f"dot: matrix of shape {a.shape} does not match an expression of shape {expr.shape}")
-    nonzero = a != 0
-    width = int(nonzero.sum(axis=1).max(initial=0))
-    if width == 0:
-        return Const(np.zeros(expr.shape[:-1] + (a.shape[0],)))
-    if width == a.shape[1]:
-        return sum_(a * expr[..., None, :], axis=-1)
-    cols = np.argsort(~nonzero, axis=1, kind="stable")[:, :width]
-    return sum_(np.take_along_axis(a, cols, axis=1) * expr[..., cols], axis=-1)
+        dense = matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
+        return np.einsum("mn,...n->...m", dense, np.asarray(expr, dtype=float))
+    if expr.ndim == 0 or shape[1] != expr.shape[-1]:
+        raise ValueError(f"dot: matrix of shape {shape} does not match an expression of shape {expr.shape}")
+    counts = np.bincount(rows, minlength=shape[0])
+    if len(rows) == 0:
+        return Const(np.zeros(expr.shape[:-1] + (shape[0],)))
+    width = int(counts[0])
+    if (counts == width).all():
+        return sum_(weights.reshape(shape[0], width) * expr[..., cols.reshape(shape[0], width)], axis=-1)
+    return sum_(weights * expr[..., cols], by=rows, size=shape[0])

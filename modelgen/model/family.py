@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from .expr import Apply, Const, Expr, Sum, VarRef, apply, leaves, map_leaves
+from .expr import Apply, Const, Expr, GroupSum, Sum, VarRef, apply, group_totals, leaves, map_leaves
 
 
 @dataclass
@@ -77,6 +77,8 @@ def split(node: Expr) -> Parts:
         return Parts(node.shape, np.ones(node.shape + (1,)), node.index[..., None], np.zeros(()), [])
     if isinstance(node, Sum):
         return _split_sum(node)
+    if isinstance(node, GroupSum):
+        return _split_group_sum(node)
     assert isinstance(node, Apply)
     op, args = node.op, node.args
     if op in ("add", "sub"):
@@ -104,6 +106,33 @@ def _split_sum(node: Sum) -> Parts:
         inner.var.reshape(shape + (-1,)),
         np.sum(np.broadcast_to(inner.const, full), axis=-1),
         nonlinear,
+    )
+
+
+def _split_group_sum(node: GroupSum) -> Parts:
+    """Linear terms of each group side by side, padded with zero coefficients to the longest group
+    (zero coefficients never reach the ``J`` segment); nonlinear terms stay grouped."""
+    inner = _broadcast(split(node.arg), node.arg.shape)
+    counts = node.counts
+    width = int(counts.max(initial=0))
+    size = len(counts)
+    slot = np.arange(width)
+    present = slot < counts[:, None]
+    term = np.where(present, node.indptr[:-1, None] + slot, 0)
+    linear = inner.coef.shape[-1]
+    if inner.coef.shape[0]:
+        coef = np.where(present[..., None], inner.coef[term], 0.0).reshape(size, width * linear)
+        var = inner.var[term].reshape(size, width * linear)
+    else:
+        coef, var = np.zeros((size, 0)), np.zeros((size, 0), dtype=np.int64)
+    totals = group_totals(np.broadcast_to(np.asarray(inner.const, dtype=float), node.arg.shape), node.indptr)
+    return Parts(
+        node.shape,
+        coef.reshape(node.shape + (-1,)),
+        var.reshape(node.shape + (-1,)),
+        totals.reshape(node.shape),
+        [GroupSum(t if t.shape == node.arg.shape else map_leaves(t, lambda a, extra: a, node.arg.shape),
+                  node.indptr, node.shape) for t in inner.nonlinear],
     )
 
 

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.expr import Apply, Const, Expr, Sum, VarRef
+from ..model.expr import Apply, Const, Expr, GroupSum, Sum, VarRef
 from ..model.family import Affine
 from ..model.model import Model
+from .tokens import Fixing
 
 
 @dataclass
@@ -32,7 +33,7 @@ class Layout:
     """The complete placement of a model in an .nl file."""
 
     var_perm: np.ndarray  # nl column -> model flat variable
-    var_rank: np.ndarray  # model flat variable -> nl column
+    var_rank: np.ndarray  # model flat variable -> nl column; absent ones and the extra last entry (for -1) past the last
     con_perm: np.ndarray  # nl row -> model flat constraint
     families: list[tuple[str, Affine, int]]  # (name, body, first nl row), in nl order
     nlc: int
@@ -52,50 +53,87 @@ class Layout:
     var_lo: np.ndarray  # nl order
     var_hi: np.ndarray
     var_init: np.ndarray  # nl order
+    fixing: Fixing  # fixed variables, written as constants
+    objective_constants: np.ndarray  # per objective, fixed linear terms included
+    absent: np.ndarray  # model variables not in the file: fixed, or used nowhere
+    absent_values: np.ndarray  # their values: the fixed value, or the initial one
+
+    @property
+    def n_vars(self) -> int:
+        """Variables in the file."""
+        return len(self.var_perm)
 
 
-def full_leaves(node: Expr, full: tuple[int, ...]) -> list[tuple[Expr, tuple[int, ...]]]:
-    """Every leaf with the shape it takes per instance: family axes, then summed axes."""
-    if isinstance(node, (Const, VarRef)):
-        return [(node, full)]
+def occurrences(node: Expr, full: tuple[int, ...]) -> np.ndarray:
+    """Model variable indices used by every element of ``full``: shape ``full + (W,)``, rows padded
+    with -1 where a grouped sum is shorter than the longest."""
+    if isinstance(node, Const):
+        return np.zeros(full + (0,), dtype=np.int64)
+    if isinstance(node, VarRef):
+        return np.broadcast_to(node.index, full)[..., None]
     if isinstance(node, Sum):
-        return full_leaves(node.arg, full + (node.terms,))
+        inner = occurrences(node.arg, full + (node.terms,))
+        return inner.reshape(full + (-1,))
+    if isinstance(node, GroupSum):
+        inner = occurrences(node.arg, node.arg.shape)
+        counts = node.counts
+        slot = np.arange(int(counts.max(initial=0)))
+        present = slot < counts[:, None]
+        term = np.where(present, node.indptr[:-1, None] + slot, 0)
+        grouped = np.where(present[..., None], inner[term], -1) if len(inner) else np.full(term.shape + (0,), -1)
+        return np.broadcast_to(grouped.reshape(node.shape + (-1,)), full + (grouped.shape[1] * grouped.shape[2],))
     assert isinstance(node, Apply)
-    return [pair for arg in node.args for pair in full_leaves(arg, full)]
+    return np.concatenate([occurrences(a, full) for a in node.args], axis=-1)
 
 
-def nonlinear_columns(body: Affine) -> np.ndarray:
-    """Variables of the nonlinear terms, one row per instance: shape (size, occurrences)."""
-    cols = []
-    for term in body.nonlinear:
-        for leaf, full in full_leaves(term, body.shape):
-            if isinstance(leaf, VarRef):
-                cols.append(np.broadcast_to(leaf.index, full).reshape(body.size, -1))
-    return np.hstack(cols) if cols else np.zeros((body.size, 0), dtype=np.int64)
+@dataclass
+class _Prepared:
+    """One family's occurrences with fixed variables taken out: linear terms of fixed variables
+    moved into ``shift`` (their value per instance), their places set to -1 like padding."""
+
+    coef: np.ndarray  # (size, L)
+    var: np.ndarray  # (size, L), -1 for none
+    nonlinear: np.ndarray  # (size, W), -1 for none
+    shift: np.ndarray  # (size,)
 
 
-def _family_entries(body: Affine, var_rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _prepare(body: Affine, fixing: Fixing) -> _Prepared:
+    columns = [occurrences(t, body.shape).reshape(body.size, -1) for t in body.nonlinear]
+    nonlinear = np.hstack(columns) if columns else np.zeros((body.size, 0), dtype=np.int64)
+    if not fixing.mask.any():
+        return _Prepared(body.coef, body.var, nonlinear, np.zeros(body.size))
+    fixed = fixing.mask[body.var]
+    shift = (np.where(fixed, body.coef, 0.0) * fixing.values[body.var]).sum(axis=1)
+    nonlinear = np.where((nonlinear >= 0) & fixing.mask[nonlinear], -1, nonlinear)
+    return _Prepared(np.where(fixed, 0.0, body.coef), np.where(fixed, -1, body.var), nonlinear, shift)
+
+
+def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-row counts, columns and values of one family's entries, columns sorted within rows.
 
     The family's occurrences form a matrix with one row per instance (linear terms first, then the
-    nonlinear occurrences); it is sorted along rows. Without repeated columns in a row (the usual
-    case) entries are kept in place; otherwise equal neighbours are merged with ``reduceat``.
+    nonlinear occurrences); it is sorted along rows. ``rank`` maps model variables to columns and
+    -1 (padding, fixed) to a column past the last, sorted last and dropped. Without repeated
+    columns in a row (the usual case) entries are kept in place; otherwise equal neighbours are
+    merged with ``reduceat``.
     """
     linear = body.var.shape[1]
-    nonlinear = nonlinear_columns(body)
-    cols = var_rank[np.hstack([body.var, nonlinear]) if nonlinear.shape[1] else body.var]
+    past = rank[-1]
+    cols = rank[np.hstack([body.var, body.nonlinear]) if body.nonlinear.shape[1] else body.var]
     order = np.argsort(cols, axis=1, kind="stable")
     cols = np.take_along_axis(cols, order, axis=1)
     is_linear = order < linear
     vals = (np.where(is_linear, np.take_along_axis(body.coef, np.minimum(order, linear - 1), axis=1), 0.0)
             if linear else np.zeros(cols.shape))
-    if cols.shape[1] > 1 and (cols[:, 1:] == cols[:, :-1]).any():
-        return _merge_repeats(cols, vals, ~is_linear)
-    keep = (vals != 0) | ~is_linear
+    real = cols != past
+    if cols.shape[1] > 1 and (real[:, 1:] & (cols[:, 1:] == cols[:, :-1])).any():
+        return _merge_repeats(cols, vals, ~is_linear, real)
+    keep = ((vals != 0) | ~is_linear) & real
     return keep.sum(axis=1), cols[keep], vals[keep]
 
 
-def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray,
+                   real: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows with repeated columns: coefficients summed, a term kept if nonlinear or non-zero."""
     size, width = cols.shape
     row = np.repeat(np.arange(size), width)
@@ -104,14 +142,14 @@ def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray) ->
     start[1:] = (row[1:] != row[:-1]) | (col[1:] != col[:-1])
     first = np.flatnonzero(start)
     val = np.add.reduceat(val, first)
-    keep = (val != 0) | np.logical_or.reduceat(flag, first)
+    keep = ((val != 0) | np.logical_or.reduceat(flag, first)) & real.reshape(-1)[first]
     row, col, val = row[first][keep], col[first][keep], val[keep]
     return np.bincount(row, minlength=size), col, val
 
 
-def _entries(bodies: list[Affine], var_rank: np.ndarray) -> Entries:
+def _entries(bodies: list[_Prepared], rank: np.ndarray) -> Entries:
     """Jacobian (or gradient) rows of ``bodies`` in order: duplicates summed, zero linear terms dropped."""
-    parts = [_family_entries(b, var_rank) for b in bodies if b.size]
+    parts = [_family_entries(b, rank) for b in bodies if len(b.shift)]
     counts = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
     indptr = np.zeros(len(counts) + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
@@ -120,37 +158,56 @@ def _entries(bodies: list[Affine], var_rank: np.ndarray) -> Entries:
     return Entries(indptr, np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]))
 
 
-def _mark(bodies: list[Affine], n_vars: int) -> np.ndarray:
-    mark = np.zeros(n_vars, dtype=bool)
-    for body in bodies:
-        mark[nonlinear_columns(body).reshape(-1)] = True
-    return mark
+def _mark(arrays: list[np.ndarray], n_vars: int) -> np.ndarray:
+    """Variables named anywhere in ``arrays`` (-1 ignored)."""
+    mark = np.zeros(n_vars + 1, dtype=bool)
+    for array in arrays:
+        mark[array.reshape(-1)] = True
+    return mark[:n_vars]
+
+
+def model_fixing(model: Model) -> Fixing:
+    """The model's fixed variables (``VarArray.fix``) and their values, written as constants."""
+    lb, _, _ = model.flat_bounds()
+    arrays = list(model.variables.values())
+    mask = np.concatenate([v.fixed.reshape(-1) for v in arrays]) if arrays else np.zeros(0, dtype=bool)
+    return Fixing(mask, np.where(mask, lb, 0.0))
 
 
 def layout(model: Model) -> Layout:
-    """Order the model's variables and constraints for the .nl file and count what the header needs."""
+    """Order the model's variables and constraints for the .nl file and count what the header needs.
+
+    Fixed variables become constants and variables that appear nowhere are left out, as AMPL's
+    presolve leaves them; ``absent`` lists both with the values they keep.
+    """
     n = model.n_vars
     families = list(model.constraints.values())
-    in_cons = _mark([f.body for f in families], n)
-    in_objs = _mark([o.body for o in model.objectives], n)
-    both = in_cons & in_objs
+    ordered = [f for f in families if f.body.is_nonlinear] + [f for f in families if not f.body.is_nonlinear]
+    fixing = model_fixing(model)
+    rows = [_prepare(f.body, fixing) for f in ordered]
+    objectives = [_prepare(o.body, fixing) for o in model.objectives]
+    in_cons = _mark([r.nonlinear for r in rows], n)
+    in_objs = _mark([o.nonlinear for o in objectives], n)
+    used = in_cons | in_objs | _mark([np.where(r.coef != 0, r.var, -1) for r in rows + objectives], n)
     lb, ub, init = model.flat_bounds()
     integer = model.flat_integer()
     binary = integer & (lb >= 0) & (ub <= 1)
+    both = in_cons & in_objs
     nonlinear = [both, in_cons & ~in_objs, in_objs & ~in_cons]
-    linear = ~(in_cons | in_objs)
+    linear = used & ~(in_cons | in_objs)
     groups = [g & part for g in nonlinear for part in (~integer, integer)] + [linear & ~integer, linear & binary,
                                                                            linear & integer & ~binary]
     var_perm = np.concatenate([np.flatnonzero(g) for g in groups]).astype(np.int64)
-    var_rank = np.empty(n, dtype=np.int64)
-    var_rank[var_perm] = np.arange(n)
-    ordered = [f for f in families if f.body.is_nonlinear] + [f for f in families if not f.body.is_nonlinear]
+    var_rank = np.full(n + 1, len(var_perm), dtype=np.int64)
+    var_rank[var_perm] = np.arange(len(var_perm))
+    absent = np.flatnonzero(~used)
     placed, row = [], 0
     for f in ordered:
         placed.append((f.name, f.body, row))
         row += f.size
     con_perm = (np.concatenate([np.arange(f.start, f.start + f.size) for f in ordered]).astype(np.int64)
                 if ordered else np.zeros(0, np.int64))
+    shift = np.concatenate([r.shift for r in rows]) if rows else np.zeros(0)
     nlvb = int(both.sum())
     nlvc = int(in_cons.sum())
     obj_only = int((in_objs & ~in_cons).sum())
@@ -169,11 +226,16 @@ def layout(model: Model) -> Layout:
         nlvbi=int((nonlinear[0] & integer).sum()),
         nlvci=int((nonlinear[1] & integer).sum()),
         nlvoi=int((nonlinear[2] & integer).sum()),
-        jacobian=_entries([f.body for f in ordered], var_rank),
-        gradients=_entries([o.body for o in model.objectives], var_rank),
-        con_lo=np.concatenate([f.lo for f in ordered]) if ordered else np.zeros(0),
-        con_hi=np.concatenate([f.hi for f in ordered]) if ordered else np.zeros(0),
+        jacobian=_entries(rows, var_rank),
+        gradients=_entries(objectives, var_rank),
+        con_lo=np.concatenate([f.lo for f in ordered]) - shift if ordered else np.zeros(0),
+        con_hi=np.concatenate([f.hi for f in ordered]) - shift if ordered else np.zeros(0),
         var_lo=lb[var_perm],
         var_hi=ub[var_perm],
         var_init=init[var_perm],
+        fixing=fixing,
+        objective_constants=np.array([float(o.body.const[0]) + float(p.shift[0])
+                                      for o, p in zip(model.objectives, objectives)]),
+        absent=absent,
+        absent_values=np.where(fixing.mask, fixing.values, init)[absent],
     )

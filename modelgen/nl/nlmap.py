@@ -14,6 +14,8 @@ class NLMap:
 
     ``var_perm[j]`` is the model flat index of .nl column ``j``; ``con_perm[i]`` the model flat index
     of .nl row ``i``. ``variables``/``constraints`` give each array's ``(start, shape)`` in the model.
+    Model variables that are not in the file (fixed ones, written as constants, and ones used
+    nowhere) are ``absent``, with the values they keep in ``absent_values``.
     """
 
     nl_path: Path
@@ -26,10 +28,18 @@ class NLMap:
     variables: dict[str, tuple[int, tuple[int, ...]]] = field(default_factory=dict)
     constraints: dict[str, tuple[int, tuple[int, ...]]] = field(default_factory=dict)
     objectives: list[str] = field(default_factory=list)
+    absent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    absent_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_vars(self) -> int:
+        """Variables in the file."""
         return len(self.var_perm)
+
+    @property
+    def n_model_vars(self) -> int:
+        """Variables of the model, absent ones included."""
+        return len(self.var_perm) + len(self.absent)
 
     @property
     def n_cons(self) -> int:
@@ -42,14 +52,19 @@ class NLMap:
             lay.var_perm, lay.con_perm, len(model.objectives),
             {v.name: (v.start, v.shape) for v in model.variables.values()},
             {f.name: (f.start, f.shape) for f in model.constraints.values()},
-            [o.name for o in model.objectives],
+            [o.name for o in model.objectives], lay.absent, lay.absent_values,
         )
 
     def to_model_order(self, nl_values: np.ndarray, kind: str = "var") -> np.ndarray:
-        """Values in .nl order (as a .sol has them) rearranged into the model's flat order."""
-        perm = self.var_perm if kind == "var" else self.con_perm
-        out = np.empty(len(perm))
-        out[perm] = nl_values
+        """Values in .nl order (as a .sol has them) rearranged into the model's flat order; absent
+        variables take their fixed or initial values."""
+        if kind != "var":
+            out = np.empty(len(self.con_perm))
+            out[self.con_perm] = nl_values
+            return out
+        out = np.empty(self.n_model_vars)
+        out[self.var_perm] = nl_values
+        out[self.absent] = self.absent_values
         return out
 
     def save(self, path: str | Path) -> None:
@@ -65,6 +80,8 @@ class NLMap:
             "variables": {k: [s, list(sh)] for k, (s, sh) in self.variables.items()},
             "constraints": {k: [s, list(sh)] for k, (s, sh) in self.constraints.items()},
             "objectives": self.objectives,
+            "absent": self.absent.tolist(),
+            "absent_values": self.absent_values.tolist(),
         }
         Path(path).write_text(json.dumps(data))
 
@@ -78,5 +95,6 @@ class NLMap:
             d["n_objs"],
             {k: (s, tuple(sh)) for k, (s, sh) in d["variables"].items()},
             {k: (s, tuple(sh)) for k, (s, sh) in d["constraints"].items()},
-            d["objectives"],
+            d["objectives"], np.asarray(d.get("absent", []), dtype=np.int64),
+            np.asarray(d.get("absent_values", []), dtype=float),
         )

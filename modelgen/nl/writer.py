@@ -24,7 +24,7 @@ from .names import column_names, row_names
 from .nlmap import NLMap
 from .opcodes import BY_CODE
 from . import textblocks as tb
-from .tokens import Column, render_terms
+from .tokens import COUNT, NUMBER, OP, ROW, VAR, Fixing, Plan, Stream, family_plan, stream
 
 CHUNK = 1 << 16
 UNIFORM_ROWS_MIN = 64
@@ -32,6 +32,16 @@ UNIFORM_WIDTH_MAX = 32
 
 
 SUFFIX_TARGETS = {"var": 0, "con": 1, "obj": 2, "problem": 3}
+TOKEN_BYTES = np.array([5, 5, 4, 5, 9], dtype=np.int64)  # by token kind: ROW, OP, COUNT, VAR, NUMBER
+TOKEN_KEYS = np.frombuffer(b"Co\0vn", dtype=np.uint8)
+OPERATOR_LABELS = np.array([BY_CODE[c].name.encode("ascii") if c in BY_CODE else b""
+                            for c in range(max(BY_CODE) + 1)])
+
+
+def _labels(names: np.ndarray) -> np.ndarray:
+    """Names as fixed-width bytes, for comments."""
+    names = np.asarray(names, dtype=tb.STR)
+    return names.astype(f"S{max(1, int(np.strings.str_len(names).max(initial=0)))}")
 
 
 @dataclass(frozen=True)
@@ -69,7 +79,7 @@ def header_counts(lay: Layout, model: Model, binary: bool, rows: np.ndarray | No
     return {
         "kind": "b" if binary else "g",
         "name": model.name,
-        "n_vars": model.n_vars,
+        "n_vars": lay.n_vars,
         "n_cons": model.n_cons,
         "n_objs": len(model.objectives),
         "n_ranges": int((codes == 0).sum()),
@@ -118,59 +128,49 @@ class _Text(_Entries):
 
     def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None,
                  row_labels: np.ndarray | None):
-        self.out = out
+        self.out, self.var_rank = out, var_rank
         self.comments = var_labels is not None
-        self.row_labels = row_labels
-        parts = [tb.const_block("v", len(var_rank)), tb.int_block(var_rank)]
-        if var_labels is not None:
-            parts += [tb.const_block("\t#", len(var_rank)), tb.text_block(var_labels)]
-        self.var_table = tb.stack(parts + [tb.const_block("\n", len(var_rank))], len(var_rank))
+        self.var_labels = _labels(var_labels) if var_labels is not None else None
+        self.row_labels = _labels(row_labels) if row_labels is not None else None
 
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def _columns(self, columns: list[Column], rows: slice) -> list[tb.Block]:
-        """Blocks of every token column; per-instance numbers and variables are formatted in one
-        call per kind for the whole family, then split, so many-column templates stay cheap."""
-        n = rows.stop - rows.start
-        blocks: list[tb.Block | None] = []
-        numbers, variables = [], []
-        for c in columns:
-            if c.kind == "o":
-                label = f"\t#{BY_CODE[int(c.value)].name}" if self.comments else ""
-                blocks.append(tb.const_block(f"o{c.value}{label}\n", n))
-            elif c.kind == "c":
-                blocks.append(tb.const_block(f"{c.value}\n", n))
-            elif not c.varies:
-                blocks.append(tb.const_block(f"n{tb.number_strings(np.asarray([c.value]))[0]}\n", n))
-            else:
-                (variables if c.kind == "v" else numbers).append((len(blocks), c.value[rows]))
-                blocks.append(None)
-        if variables:
-            for (at, _), block in zip(variables, tb.split(tb.take(self.var_table, np.concatenate([v for _, v in variables])), n)):
-                blocks[at] = block
-        if numbers:
-            values = np.concatenate([v for _, v in numbers])
-            table = tb.stack([tb.const_block("n", 1), tb.number_block(values), tb.const_block("\n", 1)], len(values))
-            for (at, _), block in zip(numbers, tb.split(table, n)):
-                blocks[at] = block
-        return blocks
+    def _tokens(self, tokens: Stream, row_key: str = "C") -> bytes:
+        """One line per token: ``C<row>``, ``o<code>``, ``<count>``, ``v<column>``, ``n<number>``,
+        formatted for the whole stream at once (each kind's fields masked to its tokens)."""
+        kind, n = tokens.kind, len(tokens.kind)
+        is_var, is_number = kind == VAR, kind == NUMBER
+        integers = tokens.integer.copy()
+        integers[is_var] = self.var_rank[integers[is_var]]
+        blocks = [tb.masked(tb.const_block(text, n), kind == k) for k, text in ((ROW, row_key), (OP, "o"), (VAR, "v"), (NUMBER, "n"))]
+        blocks += [tb.masked(tb.int_block(integers), ~is_number), tb.masked(tb.number_block(tokens.number), is_number)]
+        if self.comments:
+            labels = np.zeros(n, dtype=self.label_dtype(tokens))
+            is_op, is_row = kind == OP, kind == ROW
+            labels[is_op] = OPERATOR_LABELS[tokens.integer[is_op]]
+            labels[is_var] = self.var_labels[tokens.integer[is_var]]
+            if self.row_labels is not None:
+                labels[is_row] = self.row_labels[tokens.integer[is_row]]
+            blocks += [tb.masked(tb.const_block("\t#", n), labels != b""), (tb.Field("s", labels),)]
+        return tb.join(blocks + [tb.const_block("\n", n)], n)
 
-    def constraints(self, first: int, n: int, columns: list[Column]) -> None:
-        """``C`` segments of rows ``first .. first+n-1``, all with the same token columns."""
+    def label_dtype(self, tokens: Stream) -> np.dtype:
+        widths = [OPERATOR_LABELS.dtype.itemsize, self.var_labels.dtype.itemsize]
+        if self.row_labels is not None:
+            widths.append(self.row_labels.dtype.itemsize)
+        return np.dtype(f"S{max(widths)}")
+
+    def constraints(self, first: int, n: int, family: Plan) -> None:
+        """``C`` segments of rows ``first .. first+n-1``, one planned family."""
         for start in range(0, n, CHUNK):
-            rows = slice(start, min(n, start + CHUNK))
-            count = rows.stop - rows.start
-            numbers = np.arange(first + rows.start, first + rows.stop)
-            head = [tb.const_block("C", count), tb.int_block(numbers)]
-            if self.comments and self.row_labels is not None:
-                head += [tb.const_block("\t#", count), tb.text_block(self.row_labels[numbers])]
-            head.append(tb.const_block("\n", count))
-            self.out.write(tb.join(head + self._columns(columns, rows), count))
+            elements = np.arange(start, min(n, start + CHUNK))
+            self.out.write(self._tokens(stream(family, elements, first + elements)))
 
-    def objective(self, index: int, sense: int, name: str, columns: list[Column]) -> None:
+    def objective(self, index: int, sense: int, name: str, family: Plan) -> None:
         label = f"\t#{name}" if self.comments else ""
-        self.out.write(tb.join([tb.const_block(f"O{index} {sense}{label}\n", 1)] + self._columns(columns, slice(0, 1)), 1))
+        self.out.write(f"O{index} {sense}{label}\n".encode("ascii"))
+        self.out.write(self._tokens(stream(family, np.zeros(1, dtype=np.int64))))
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.write_lines([f"{key}{len(index)}"])
@@ -242,33 +242,31 @@ class _Binary(_Entries):
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def _records(self, key: str, header: list[np.ndarray], columns: list[Column], n: int) -> None:
-        """``n`` records: ``key``, the header ints, then the tokens (fixed layout per family)."""
-        fields: list[tuple[str, str]] = [("h", "S1")] + [(f"h{i}", "<i4") for i in range(len(header))]
-        for i, c in enumerate(columns):
-            if c.kind == "c":
-                fields.append((f"c{i}", "<i4"))
-            else:
-                fields += [(f"k{i}", "S1"), (f"c{i}", "<f8" if c.kind == "n" else "<i4")]
-        dtype = np.dtype(fields)
+    def _tokens(self, tokens: Stream) -> bytes:
+        """Each token as its key byte (none for a count) and a 32-bit int or a 64-bit double."""
+        kind = tokens.kind
+        width = TOKEN_BYTES[kind]
+        offset = np.cumsum(width) - width
+        buf = np.zeros(int(width.sum()), dtype=np.uint8)
+        keyed = kind != COUNT
+        buf[offset[keyed]] = TOKEN_KEYS[kind[keyed]]
+        integers = tokens.integer.copy()
+        is_var, is_number = kind == VAR, kind == NUMBER
+        integers[is_var] = self.var_rank[integers[is_var]]
+        ints = ~is_number
+        at = offset[ints] + keyed[ints]
+        buf[at[:, None] + np.arange(4)] = integers[ints].astype("<i4").view(np.uint8).reshape(-1, 4)
+        _put_doubles(buf, offset[is_number] + 1, tokens.number[is_number])
+        return buf.tobytes()
+
+    def constraints(self, first: int, n: int, family: Plan) -> None:
         for start in range(0, n, CHUNK):
-            rows = slice(start, min(n, start + CHUNK))
-            rec = np.zeros(rows.stop - rows.start, dtype=dtype)
-            rec["h"] = key
-            for i, ints in enumerate(header):
-                rec[f"h{i}"] = ints[rows]
-            for i, c in enumerate(columns):
-                if c.kind != "c":
-                    rec[f"k{i}"] = c.kind
-                value = c.value[rows] if c.varies else c.value
-                rec[f"c{i}"] = self.var_rank[value] if c.kind == "v" else value
-            self.out.write(rec.tobytes())
+            elements = np.arange(start, min(n, start + CHUNK))
+            self.out.write(self._tokens(stream(family, elements, first + elements)))
 
-    def constraints(self, first: int, n: int, columns: list[Column]) -> None:
-        self._records("C", [np.arange(first, first + n)], columns, n)
-
-    def objective(self, index: int, sense: int, name: str, columns: list[Column]) -> None:
-        self._records("O", [np.full(1, index), np.full(1, sense)], columns, 1)
+    def objective(self, index: int, sense: int, name: str, family: Plan) -> None:
+        self.out.write(b"O" + np.array([index, sense], dtype="<i4").tobytes())
+        self.out.write(self._tokens(stream(family, np.zeros(1, dtype=np.int64))))
 
     def pairs(self, key: str, index: np.ndarray, values: np.ndarray) -> None:
         self.out.write(key.encode() + np.int32(len(index)).tobytes())
@@ -363,11 +361,12 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, row_labels: np
                 col_labels: np.ndarray | None, dual_init: np.ndarray | None, suffixes: Sequence[NLSuffix]) -> None:
     for _, body, first in lay.families:
         if body.is_nonlinear:
-            back.constraints(first, body.size, render_terms(body.nonlinear, body.shape))
+            back.constraints(first, body.size, family_plan(body.nonlinear, body.shape, lay.fixing))
     if model.n_cons > lay.nlc:
-        back.constraints(lay.nlc, model.n_cons - lay.nlc, [Column("n", 0.0)])
+        back.constraints(lay.nlc, model.n_cons - lay.nlc, family_plan([], (model.n_cons - lay.nlc,)))
     for i, obj in enumerate(model.objectives):
-        back.objective(i, obj.sense, obj.name, render_terms(obj.body.nonlinear, (), float(obj.body.const[0])))
+        back.objective(i, obj.sense, obj.name, family_plan(obj.body.nonlinear, (), lay.fixing,
+                                                           float(lay.objective_constants[i])))
     if dual_init is not None:
         duals = np.asarray(dual_init, dtype=float)[lay.con_perm]
         rows = np.flatnonzero(duals)
@@ -376,9 +375,9 @@ def _write_body(back: _Text | _Binary, model: Model, lay: Layout, row_labels: np
     back.pairs("x", rows, lay.var_init[rows])
     if model.n_cons:
         back.bounds("r", lay.con_lo, lay.con_hi, row_labels[: model.n_cons] if row_labels is not None else None)
-    if model.n_vars:
+    if lay.n_vars:
         back.bounds("b", lay.var_lo, lay.var_hi, col_labels)
-        counts = np.bincount(lay.jacobian.cols, minlength=model.n_vars)
+        counts = np.bincount(lay.jacobian.cols, minlength=lay.n_vars)
         back.column_counts(np.cumsum(counts)[:-1])
     back.entries("J", lay.jacobian)
     back.entries("G", lay.gradients)

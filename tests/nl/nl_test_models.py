@@ -96,3 +96,52 @@ def geartrain() -> mg.Model:
     x = m.var("x", 4, lb=12, ub=60, integer=True, init=24)
     m.minimize((1 / 6.931 - x[0] * x[1] / (x[2] * x[3])) ** 2)
     return m
+
+
+def network_flow():
+    """Quadratic-cost flows on a small network, node balances as grouped sums over each node's own
+    arcs (nodes of degree 1 to 4, one arc fixed, one variable used nowhere). The optimum comes from
+    the KKT system of the equality-constrained QP in the remaining flows, solved with numpy."""
+    tail = np.array([0, 0, 1, 1, 2, 3, 4, 2, 0])
+    head = np.array([1, 2, 2, 3, 3, 4, 0, 4, 4])
+    cost = np.array([1.0, 2.0, 0.5, 1.5, 1.0, 3.0, 2.5, 1.2, 0.8])
+    supply = np.array([3.0, -1.0, 0.5, -1.5, -1.0])
+    m = mg.Model("network")
+    flow = m.var("flow", len(tail), lb=-10, ub=10, init=0.5)
+    m.var("spare", 2, lb=0, ub=1, init=0.25)
+    flow.fix(0.7, mask=np.arange(len(tail)) == 4)
+    m.minimize(mg.sum(cost * flow ** 2))
+    out_minus_in = mg.sum(flow, by=tail, size=5) - mg.sum(flow, by=head, size=5)
+    m.subject_to("balance", out_minus_in[:-1] == supply[:-1])
+    incidence = np.zeros((5, len(tail)))
+    incidence[tail, np.arange(len(tail))] += 1
+    incidence[head, np.arange(len(tail))] -= 1
+    free = np.arange(len(tail)) != 4
+    a, rhs = incidence[:-1, free], supply[:-1] - incidence[:-1, 4] * 0.7
+    kkt = np.block([[np.diag(2 * cost[free]), a.T], [a, np.zeros((4, 4))]])
+    solution = np.linalg.solve(kkt, np.concatenate([np.zeros(free.sum()), rhs]))
+    optimum = float(cost[free] @ solution[:free.sum()] ** 2 + cost[4] * 0.7 ** 2)
+    return m, optimum
+
+
+def grouped_functions() -> mg.Model:
+    """Grouped sums of nonlinear terms (an empty group among them), a sparse matrix times a
+    nonlinear family, fixed variables inside nonlinear terms (folding some instances to numbers)
+    and a variable used nowhere."""
+    from scipy import sparse
+    m = mg.Model("grouped")
+    angle = m.var("angle", 6, lb=-0.5, ub=0.5, init=np.linspace(-0.2, 0.3, 6))
+    volt = m.var("volt", 6, lb=0.9, ub=1.1, init=1.0)
+    tap = m.var("tap", 7, lb=0.8, ub=1.2, init=1.0)
+    m.var("unused", 3, init=2.0)
+    tail = np.array([0, 0, 1, 2, 3, 3, 4])
+    head = np.array([1, 2, 2, 3, 4, 0, 1])
+    g = np.linspace(1.0, 2.2, 7)
+    tap.fix(np.linspace(0.95, 1.05, 7), mask=[True, False, True, True, False, True, True])
+    flow = volt[tail] * volt[head] * tap * g * mg.cos(angle[tail] - angle[head]) + tap ** 2 * mg.sin(tap)
+    m.subject_to("balance", mg.sum(flow, by=tail, size=6) - mg.sum(0.5 * flow, by=head, size=6), lb=-5, ub=5)
+    rows = sparse.csr_array(np.array([[1.0, 0, 2, 0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 3, 0, 0, 1, 1]]))
+    m.subject_to("sparse", mg.dot(rows, mg.exp(angle) * volt) <= 10)
+    m.minimize(mg.sum((volt - 1) ** 2) + mg.sum(tap * angle[tail] ** 2) + mg.sum(flow, by=np.zeros(7, dtype=int))[0])
+    return m
+

@@ -33,7 +33,7 @@ def test_constant_only_constraint_moves_the_constant_into_its_bounds(tmp_path):
     assert (p.con_lb[0], p.con_ub[0]) == (-np.inf, 2.0)
 
 
-def test_fixed_free_and_one_sided_bounds(tmp_path):
+def test_free_and_one_sided_bounds_and_a_fixed_variable_written_as_a_constant(tmp_path):
     m = mg.Model("bounds")
     x = m.var("x", 4, lb=[-np.inf, 0, -np.inf, 1], ub=[np.inf, np.inf, 3, 2], init=[0, 1, 2, 1.5])
     x.fix(7.0, mask=[False, False, False, True])
@@ -41,9 +41,12 @@ def test_fixed_free_and_one_sided_bounds(tmp_path):
     m.subject_to("free", x[0] + x[1], lb=-np.inf, ub=np.inf)
     nlmap, p = _roundtrip(m, tmp_path)
     lines = nlmap.nl_path.read_text().split("\nb\n")[1].splitlines()[:4]
-    assert lines == ["3", "2 0", "1 3", "4 7"]
-    assert p.x0[3] == 7.0 and p.con_lb[0] == -np.inf and p.con_ub[0] == np.inf
+    assert lines == ["3", "2 0", "1 3", "k2"]
+    assert p.n_vars == 3 and list(nlmap.absent) == [3] and list(nlmap.absent_values) == [7.0]
+    assert mg.evaluate_objective(p, np.array([1.0, 2.0, 3.0])) == 13.0
+    assert p.con_lb[0] == -np.inf and p.con_ub[0] == np.inf
     assert nlmap.nl_path.read_text().split("\nr\n")[1].splitlines()[0] == "3"
+    np.testing.assert_array_equal(nlmap.to_model_order(np.array([1.0, 2.0, 3.0])), [1, 2, 3, 7])
 
 
 def test_maximize_and_several_objectives(tmp_path):

@@ -118,4 +118,4 @@ def test_readme_discrete_example_runs(tmp_path, monkeypatch):
     p = mg.read_nl(tmp_path / "run" / "hs071.nl")
     assert (p.header["nbv"], p.header["niv"]) == (3, 2)
     assert p.suffix("priority").values.tolist() == [3, 2, 1]
-    np.testing.assert_array_equal(p.suffix("scaling", "con").dense(p.n_cons), [0, 0, 0.5, 2.0])
+    np.testing.assert_array_equal(p.suffix("scaling", "con").dense(p.n_cons), [0, 0, 0.5, 2.0, 0])
