@@ -18,63 +18,70 @@ from .expr import Apply, Const, Expr, GroupSum, Sum, VarRef, apply, group_totals
 
 @dataclass
 class Parts:
-    """``Σ coef·x[var] + const + Σ nonlinear`` for every instance of a family of ``shape``."""
+    """``Σ coef·x[var] + const + Σ nonlinear`` for every instance of a family of ``shape``.
+
+    The linear terms are kept as blocks of columns, each broadcastable to ``shape + (l,)``, and
+    joined once when asked for, so a sum of many terms does not copy the columns at every ``+``.
+    """
 
     shape: tuple[int, ...]
-    coef: np.ndarray  # shape + (L,)
-    var: np.ndarray  # shape + (L,), model-wide flat variable indices
+    blocks: list[tuple[np.ndarray, np.ndarray]]  # (coefficients, model-wide flat variable indices)
     const: np.ndarray  # broadcastable to shape
     nonlinear: list[Expr] = field(default_factory=list)
 
+    @property
+    def coef(self) -> np.ndarray:
+        """Coefficients, shape + (L,)."""
+        return self._joined(0, float)
+
+    @property
+    def var(self) -> np.ndarray:
+        """Variable indices, shape + (L,)."""
+        return self._joined(1, np.int64)
+
+    def _joined(self, which: int, dtype: type) -> np.ndarray:
+        arrays = [np.broadcast_to(block[which], self.shape + (block[which].shape[-1],)) for block in self.blocks]
+        if not arrays:
+            return np.zeros(self.shape + (0,), dtype=dtype)
+        return arrays[0] if len(arrays) == 1 else np.concatenate(arrays, axis=-1)
+
+
+def _linear(shape: tuple[int, ...], coef: np.ndarray, var: np.ndarray, const: Any,
+            nonlinear: list[Expr] | None = None) -> Parts:
+    return Parts(shape, [(coef, var)] if coef.shape[-1] else [], const, nonlinear or [])
+
 
 def _broadcast(parts: Parts, shape: tuple[int, ...]) -> Parts:
-    terms = parts.coef.shape[-1]
-    return Parts(
-        shape,
-        np.broadcast_to(parts.coef, shape + (terms,)),
-        np.broadcast_to(parts.var, shape + (terms,)),
-        parts.const,
-        parts.nonlinear,
-    )
+    return Parts(shape, parts.blocks, parts.const, parts.nonlinear)
 
 
 def _combine(a: Parts, b: Parts, sign: float) -> Parts:
     shape = np.broadcast_shapes(a.shape, b.shape)
-    a, b = _broadcast(a, shape), _broadcast(b, shape)
     nonlinear_b = b.nonlinear if sign > 0 else [apply("neg", t) for t in b.nonlinear]
-    return Parts(
-        shape,
-        np.concatenate([a.coef, sign * b.coef], axis=-1),
-        np.concatenate([a.var, b.var], axis=-1),
-        a.const + sign * b.const,
-        a.nonlinear + nonlinear_b,
-    )
+    blocks_b = b.blocks if sign > 0 else [(-coef, var) for coef, var in b.blocks]
+    return Parts(shape, a.blocks + blocks_b, a.const + sign * b.const, a.nonlinear + nonlinear_b)
 
 
 def _scale(parts: Parts, factor: np.ndarray) -> Parts:
     shape = np.broadcast_shapes(parts.shape, factor.shape)
-    parts = _broadcast(parts, shape)
     return Parts(
         shape,
-        parts.coef * factor[..., None],
-        parts.var,
+        [(coef * factor[..., None], var) for coef, var in parts.blocks],
         parts.const * factor,
         [apply("mul", Const(factor), t) for t in parts.nonlinear],
     )
 
 
 def _nonlinear(node: Expr) -> Parts:
-    empty = np.zeros(node.shape + (0,))
-    return Parts(node.shape, empty, empty.astype(np.int64), np.zeros(()), [node])
+    return Parts(node.shape, [], np.zeros(()), [node])
 
 
 def split(node: Expr) -> Parts:
     """Separate ``node`` into linear terms, a constant and nonlinear terms."""
     if isinstance(node, Const):
-        empty = np.zeros(node.shape + (0,))
-        return Parts(node.shape, empty, empty.astype(np.int64), node.value, [])
+        return Parts(node.shape, [], node.value, [])
     if isinstance(node, VarRef):
-        return Parts(node.shape, np.ones(node.shape + (1,)), node.index[..., None], np.zeros(()), [])
+        return Parts(node.shape, [(np.ones((1,)), node.index[..., None])], np.zeros(()), [])
     if isinstance(node, Sum):
         return _split_sum(node)
     if isinstance(node, GroupSum):
@@ -100,7 +107,7 @@ def _split_sum(node: Sum) -> Parts:
     shape = node.shape
     full = node.arg.shape
     nonlinear = [Sum(t if t.shape == full else map_leaves(t, lambda a, extra: a, full)) for t in inner.nonlinear]
-    return Parts(
+    return _linear(
         shape,
         inner.coef.reshape(shape + (-1,)),
         inner.var.reshape(shape + (-1,)),
@@ -119,14 +126,15 @@ def _split_group_sum(node: GroupSum) -> Parts:
     slot = np.arange(width)
     present = slot < counts[:, None]
     term = np.where(present, node.indptr[:-1, None] + slot, 0)
-    linear = inner.coef.shape[-1]
-    if inner.coef.shape[0]:
-        coef = np.where(present[..., None], inner.coef[term], 0.0).reshape(size, width * linear)
-        var = inner.var[term].reshape(size, width * linear)
+    inner_coef, inner_var = inner.coef, inner.var
+    linear = inner_coef.shape[-1]
+    if inner_coef.shape[0]:
+        coef = np.where(present[..., None], inner_coef[term], 0.0).reshape(size, width * linear)
+        var = inner_var[term].reshape(size, width * linear)
     else:
         coef, var = np.zeros((size, 0)), np.zeros((size, 0), dtype=np.int64)
     totals = group_totals(np.broadcast_to(np.asarray(inner.const, dtype=float), node.arg.shape), node.indptr)
-    return Parts(
+    return _linear(
         node.shape,
         coef.reshape(node.shape + (-1,)),
         var.reshape(node.shape + (-1,)),
@@ -167,14 +175,40 @@ def flatten(node: Expr, shape: tuple[int, ...], owner: Any, what: str) -> Affine
         else:
             nonlinear.append(term if term.shape == shape else map_leaves(term, lambda a, extra: a, shape))
     size = int(np.prod(shape, dtype=np.int64))
-    terms = parts.coef.shape[-1]
-    coef = np.ascontiguousarray(parts.coef).reshape(size, terms)
-    var = np.ascontiguousarray(parts.var).reshape(size, terms)
+    coef, var = parts.coef, parts.var
+    terms = coef.shape[-1]
+    coef = np.ascontiguousarray(coef).reshape(size, terms)
+    var = np.ascontiguousarray(var).reshape(size, terms)
     _check_finite(coef, what, shape, "coefficient")
     _check_finite(const.reshape(-1), what, shape, "constant")
     for term in nonlinear:
         _check_constants(term, what)
+    coef, var = merge_equal_columns(coef, var)
     return Affine(shape, coef, var, np.ascontiguousarray(const).reshape(-1), nonlinear)
+
+
+def merge_equal_columns(coef: np.ndarray, var: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear terms that name the same variable in every instance (``y[i] - 2*y[i]`` in a stencil)
+    become one column with the summed coefficient, so rows rarely need merging at write time.
+
+    Only columns that agree in the first instance are compared, so a long sum of distinct
+    variables in one row costs one ``unique``.
+    """
+    if var.shape[1] < 2 or var.shape[0] == 0:
+        return coef, var
+    _, first, inverse, counts = np.unique(var[0], return_index=True, return_inverse=True, return_counts=True)
+    if (counts == 1).all():
+        return coef, var
+    coef = coef.copy()
+    keep = np.ones(var.shape[1], dtype=bool)
+    for j in np.flatnonzero(counts[inverse] > 1):
+        leader = first[inverse[j]]
+        if j != leader and np.array_equal(var[:, j], var[:, leader]):
+            coef[:, leader] += coef[:, j]
+            keep[j] = False
+    if keep.all():
+        return coef, var
+    return np.ascontiguousarray(coef[:, keep]), np.ascontiguousarray(var[:, keep])
 
 
 def _check_owner(node: Expr, owner: Any, what: str) -> None:

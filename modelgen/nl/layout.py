@@ -120,16 +120,34 @@ def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
     linear = body.var.shape[1]
     past = rank[-1]
     cols = rank[np.hstack([body.var, body.nonlinear]) if body.nonlinear.shape[1] else body.var]
-    order = np.argsort(cols, axis=1, kind="stable")
-    cols = np.take_along_axis(cols, order, axis=1)
-    is_linear = order < linear
-    vals = (np.where(is_linear, np.take_along_axis(body.coef, np.minimum(order, linear - 1), axis=1), 0.0)
-            if linear else np.zeros(cols.shape))
+    vals = np.hstack([body.coef, np.zeros(body.nonlinear.shape)]) if body.nonlinear.shape[1] else body.coef
+    cols, vals, is_linear = _sort_rows(cols, vals, np.arange(cols.shape[1]) < linear)
     real = cols != past
     if cols.shape[1] > 1 and (real[:, 1:] & (cols[:, 1:] == cols[:, :-1])).any():
         return _merge_repeats(cols, vals, ~is_linear, real)
     keep = ((vals != 0) | ~is_linear) & real
     return keep.sum(axis=1), cols[keep], vals[keep]
+
+
+def _sort_rows(cols: np.ndarray, vals: np.ndarray, linear: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``cols`` sorted within each row, ``vals`` and the per-column ``linear`` flags carried along.
+
+    One column permutation (the first row's order) sorts most rows of a template; only the rows it
+    leaves unsorted get a per-row ``argsort``.
+    """
+    if cols.shape[0] == 0 or cols.shape[1] < 2:
+        return cols, vals, np.broadcast_to(linear, cols.shape)
+    first = np.argsort(cols[0], kind="stable")
+    cols, vals = cols[:, first], vals[:, first]
+    flags = np.broadcast_to(linear[first], cols.shape)
+    unsorted = (np.diff(cols, axis=1) < 0).any(axis=1)
+    if unsorted.any():
+        order = np.argsort(cols[unsorted], axis=1, kind="stable")
+        cols[unsorted] = np.take_along_axis(cols[unsorted], order, axis=1)
+        vals[unsorted] = np.take_along_axis(vals[unsorted], order, axis=1)
+        flags = flags.copy()
+        flags[unsorted] = np.take_along_axis(flags[unsorted], order, axis=1)
+    return cols, vals, flags
 
 
 def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray,

@@ -94,7 +94,8 @@ def test_split_keeps_linear_terms_out_of_the_nonlinear_part():
     family = m.subject_to("c", c * x + 2 * (x - 1) + x ** 2 - 4 >= 0)
     body = family.body
     assert len(body.nonlinear) == 1
-    np.testing.assert_array_equal(body.coef, np.column_stack([c, np.full(3, 2.0)]))
+    np.testing.assert_array_equal(body.coef, (c + 2.0)[:, None])  # c*x and 2*x name the same x: one column
+    np.testing.assert_array_equal(body.var, x.index[:, None])
     np.testing.assert_array_equal(family.lo, np.full(3, 6.0))
     linear = m.subject_to("lin", mg.sum(x * c) - 3 == 0)
     assert not linear.body.is_nonlinear and linear.lo[0] == 3.0

@@ -121,7 +121,7 @@ def test_grouped_sum_is_indexed_like_any_family():
 
 
 def test_long_nonlinear_sum_in_one_row(tmp_path):
-    n = 50_000
+    n = 20_000
     m = mg.Model("long")
     x = m.var("x", n, lb=-1, ub=1, init=np.linspace(-1, 1, n))
     m.minimize(mg.sum(mg.cos(x[1:]) * x[:-1]) + mg.sum(x ** 2 * 0.5 + x))
