@@ -2,9 +2,10 @@
 
 The pipeline: model -> .nl -> solver -> .sol -> results (-> trajectories, checks and plots).
 """
-from .errors import ModelError, ModelgenError, NLFormatError
+from .errors import ModelError, ModelgenError, ModelWarning, NLFormatError
 from .model.expr import (Expr, abs_ as abs, acos, acosh, asin, asinh, atan, atan2, atanh, cos, cosh, dot, exp,
                          log, log10, sin, sinh, sqrt, sum_ as sum, tan, tanh)
+from .model.arrays import concatenate, stack, where
 from .model.model import Model, VarArray
 from .nl.evaluate import evaluate_constraints, evaluate_objective
 from .nl.nlmap import NLMap
@@ -13,7 +14,7 @@ from .nl.writer import NLSuffix, write_nl
 from .solvers import Result, Status, solve
 
 __all__ = [
-    "Expr", "Model", "ModelError", "ModelgenError", "NLFormatError", "NLMap", "NLProblem", "NLSuffix", "VarArray", "abs", "acos",
-    "acosh", "asin", "asinh", "atan", "atan2", "atanh", "cos", "cosh", "dot", "exp", "log", "log10", "sin",
-    "Result", "Status", "sinh", "solve", "sqrt", "sum", "tan", "tanh", "evaluate_constraints", "evaluate_objective", "read_nl", "write_nl",
+    "Expr", "Model", "ModelError", "ModelWarning", "ModelgenError", "NLFormatError", "NLMap", "NLProblem", "NLSuffix", "VarArray", "abs", "acos",
+    "acosh", "asin", "asinh", "atan", "atan2", "atanh", "concatenate", "cos", "cosh", "dot", "exp", "log", "log10", "sin",
+    "Result", "Status", "sinh", "solve", "sqrt", "stack", "sum", "tan", "tanh", "where", "evaluate_constraints", "evaluate_objective", "read_nl", "write_nl",
 ]

@@ -9,6 +9,10 @@ class ModelError(ModelgenError):
     """The model is invalid: an undefined variable, a NaN coefficient, an infinite constant, ..."""
 
 
+class ModelWarning(UserWarning):
+    """A model that is valid but probably not what was meant: an initial value or a fixing outside the bounds."""
+
+
 class NLFormatError(ModelgenError):
     """An .nl file could not be read: the message names the file, the line or offset and the problem."""
 

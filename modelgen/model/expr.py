@@ -32,9 +32,30 @@ BINARY_FUNCTIONS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
 class Expr:
     """Base of every node. Arithmetic builds new nodes; comparisons build :class:`Relation`."""
 
-    __array_ufunc__ = None  # make numpy hand `array <op> expr` to our reflected operators
     __hash__ = None  # type: ignore[assignment]  # `==` builds a relation, so nodes are not hashable
     shape: tuple[int, ...]
+
+    def __array_ufunc__(self, ufunc: np.ufunc, method: str, *inputs: Any, **kwargs: Any) -> Any:
+        """numpy's ufuncs (``np.cos(x)``, ``array * x``, ``A @ x``) build our nodes, or are refused by name."""
+        from .arrays import array_ufunc
+        return array_ufunc(ufunc, method, *inputs, **kwargs)
+
+    def __array_function__(self, func: Callable[..., Any], types: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
+        """``np.concatenate``, ``np.stack``, ``np.where``, ``np.reshape`` ... on families, or a refusal by name."""
+        from .arrays import array_function
+        return array_function(func, args, kwargs)
+
+    def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
+        """A 0-d object array holding the node: numpy never unpacks a family into per-instance objects,
+        and scipy.sparse then leaves ``S @ x`` to our ``__rmatmul__``."""
+        if dtype is not None and np.dtype(dtype) != np.dtype(object):
+            raise TypeError(
+                "a modelgen expression has no numeric value; evaluate it at a point with "
+                "modelgen.model.evaluate.evaluate, or keep it in expressions"
+            )
+        holder = np.empty((), dtype=object)
+        holder[()] = self
+        return holder
 
     @property
     def ndim(self) -> int:
@@ -94,6 +115,23 @@ class Expr:
     def __eq__(self, other: ArrayLike) -> Relation:  # type: ignore[override]
         return Relation(self - other, 0.0, 0.0)
 
+    def __lt__(self, other: ArrayLike) -> Relation:
+        raise TypeError(STRICT_INEQUALITY)
+
+    def __gt__(self, other: ArrayLike) -> Relation:
+        raise TypeError(STRICT_INEQUALITY)
+
+    def __ne__(self, other: ArrayLike) -> Relation:  # type: ignore[override]
+        raise TypeError(NOT_EQUAL)
+
+    def __matmul__(self, other: ArrayLike) -> Expr:
+        from .arrays import matmul
+        return matmul(self, other)
+
+    def __rmatmul__(self, other: ArrayLike) -> Expr:
+        from .arrays import matmul
+        return matmul(other, self)
+
     def __bool__(self) -> bool:
         raise TypeError(
             "an expression has no truth value; for a range write "
@@ -114,6 +152,15 @@ class Expr:
         )
         ndim = self.ndim
         return map_leaves(self, lambda a, extra: a.transpose(order + tuple(range(ndim, ndim + extra))))
+
+    def reshape(self, *shape: int | tuple[int, ...], order: str = "C") -> Expr:
+        """The family with a new shape of the same size, as ``numpy.reshape`` (C order; one -1 allowed)."""
+        from .arrays import reshape
+        return reshape(self, shape[0] if len(shape) == 1 else shape, order)
+
+    def sum(self, axis: int | tuple[int, ...] | None = None) -> Expr:
+        """``mg.sum(self, axis)``, as ``ndarray.sum``."""
+        return sum_(self, axis)
 
 
 class Const(Expr):
@@ -178,7 +225,8 @@ def as_expr(value: ArrayLike) -> Expr:
     if array.dtype == object:
         raise TypeError(
             "an array of expressions is not a modelgen expression: index variable arrays "
-            "instead of building numpy arrays of expressions"
+            "instead of building numpy arrays of expressions, and join families with "
+            "mg.concatenate or mg.stack"
         )
     return Const(array)
 
@@ -338,3 +386,10 @@ def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
         return sum_(a * expr[..., None, :], axis=-1)
     cols = np.argsort(~nonzero, axis=1, kind="stable")[:, :width]
     return sum_(np.take_along_axis(a, cols, axis=1) * expr[..., cols], axis=-1)
+
+
+STRICT_INEQUALITY = (
+    "strict inequalities (< and >) are not in the .nl model, whose constraints are lo <= body <= hi: "
+    "write >= or <= (a solver's tolerance makes them equivalent)"
+)
+NOT_EQUAL = "!= is not a constraint of the .nl model: write ==, >= or <="

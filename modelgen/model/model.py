@@ -2,18 +2,22 @@
 from __future__ import annotations
 
 import re
+import sys
+import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, ModelWarning
 from .expr import ArrayLike, Expr, Relation, VarRef, as_expr
 from .family import Family, Objective, instance_label, flatten
 
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 _SUFFIX_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 INT32 = np.iinfo(np.int32)
+_PACKAGE = str(Path(__file__).resolve().parent.parent)
 
 
 def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:
@@ -24,6 +28,53 @@ def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:
         )
     if name in taken:
         raise ModelError(f"{kind} name {name!r} is already used in this model")
+
+
+def _warn(message: str) -> None:
+    """A ModelWarning attributed to the first caller outside modelgen, where the value was given."""
+    frame, level = sys._getframe(1), 2
+    while frame is not None and frame.f_code.co_filename.startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, ModelWarning, stacklevel=level)
+
+
+def _first_outside(values: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   where: np.ndarray | None = None) -> tuple[str, float, str] | None:
+    """The first instance where ``values`` leave ``[lo, hi]``: its label, its value and its bounds
+    (with how many values are outside when more than one), or None if there is none."""
+    bad = (values < lo) | (values > hi)
+    if where is not None:
+        bad &= where
+    if not bad.any():
+        return None
+    first = int(np.flatnonzero(bad.reshape(-1))[0])
+    count = int(bad.sum())
+    at = np.unravel_index(first, values.shape)
+    more = f" ({count} values are outside)" if count > 1 else ""
+    return instance_label(first, values.shape), float(values[at]), f"[{lo[at]:g}, {hi[at]:g}]{more}"
+
+
+def _bound_into_body(name: str, body: Expr, lb: Any, ub: Any) -> tuple[Expr, float | None, float | None]:
+    """``body >= lb`` with an expression ``lb`` as ``body - lb >= 0`` (``ub`` likewise)."""
+    if lb is not None and ub is not None:
+        which = "lb" if isinstance(lb, Expr) else "ub"
+        raise ModelError(
+            f"constraint {name}: {which} is an expression, and a range lb <= expr <= ub needs constant bounds; "
+            f"declare two families, subject_to('{name}_lo', expr >= lb) and subject_to('{name}_hi', expr <= ub)"
+        )
+    if lb is not None:
+        return body - lb, 0.0, None
+    return body - ub, None, 0.0
+
+
+def _constant_bound(name: str, which: str, value: Any) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(
+            f"constraint {name}: {which} must be numbers or one expression, got {type(value).__name__} "
+            "(join expressions with mg.stack or mg.concatenate)"
+        ) from None
 
 
 class VarArray(VarRef):
@@ -46,6 +97,8 @@ class VarArray(VarRef):
             raise ModelError(f"variable {name}: a lower bound exceeds its upper bound")
         self.init = np.clip(np.zeros(shape), self.lb, self.ub) if init is None else init
         self.fixed = np.zeros(shape, dtype=bool)
+        self._unfixed_lb = self.lb.copy()
+        self._unfixed_ub = self.ub.copy()
 
     @property
     def init(self) -> np.ndarray:
@@ -57,18 +110,51 @@ class VarArray(VarRef):
         values = np.array(np.broadcast_to(np.asarray(values, dtype=float), self.shape))
         if not np.isfinite(values).all():
             raise ModelError(f"variable {self.name}: initial values must be finite")
+        outside = _first_outside(values, self.lb, self.ub)
+        if outside:
+            label, value, bounds = outside
+            _warn(f"variable {self.name}{label}: initial value {value:g} is outside its bounds {bounds}")
         self._init = values
 
+    @property
+    def declared_lb(self) -> np.ndarray:
+        """Lower bounds without the fixings: ``lb`` where free, the bound held before ``fix()`` where fixed."""
+        return np.where(self.fixed, self._unfixed_lb, self.lb)
+
+    @property
+    def declared_ub(self) -> np.ndarray:
+        """Upper bounds without the fixings, as :attr:`declared_lb`."""
+        return np.where(self.fixed, self._unfixed_ub, self.ub)
+
     def fix(self, values: ArrayLike | None = None, mask: ArrayLike | None = None) -> None:
-        """Fix the variables (all, or where ``mask`` is True) at ``values`` (default: their init)."""
+        """Fix the variables (all, or where ``mask`` is True) at ``values`` (default: their init).
+
+        ``lb`` and ``ub`` become the fixed values; the bounds they replace stay in
+        :attr:`declared_lb`/:attr:`declared_ub` and come back with :meth:`unfix`.
+        """
         where = np.ones(self.shape, dtype=bool) if mask is None else np.broadcast_to(np.asarray(mask, dtype=bool), self.shape)
         vals = self._init if values is None else np.broadcast_to(np.asarray(values, dtype=float), self.shape)
         if not np.isfinite(vals[where]).all():
             raise ModelError(f"variable {self.name}: cannot fix at a non-finite value")
+        outside = _first_outside(vals, self.declared_lb, self.declared_ub, where)
+        if outside:
+            label, value, bounds = outside
+            _warn(f"variable {self.name}{label}: fixed at {value:g}, outside its declared bounds {bounds}; "
+                  "while fixed, both bounds are the fixed value (unfix() restores the declared ones)")
+        newly = where & ~self.fixed
+        self._unfixed_lb[newly] = self.lb[newly]
+        self._unfixed_ub[newly] = self.ub[newly]
         self.lb[where] = vals[where]
         self.ub[where] = vals[where]
         self._init[where] = vals[where]
         self.fixed |= where
+
+    def unfix(self, mask: ArrayLike | None = None) -> None:
+        """Free fixed variables (all, or where ``mask`` is True): their declared bounds come back."""
+        where = self.fixed.copy() if mask is None else np.broadcast_to(np.asarray(mask, dtype=bool), self.shape) & self.fixed
+        self.lb[where] = self._unfixed_lb[where]
+        self.ub[where] = self._unfixed_ub[where]
+        self.fixed &= ~where
 
     def __repr__(self) -> str:
         kind = ", integer" if self.integer else ""
@@ -117,7 +203,10 @@ class Model:
 
     def subject_to(self, name: str, constraint: Relation | Expr, lb: ArrayLike | None = None,
                    ub: ArrayLike | None = None) -> Family:
-        """Declare a constraint family: a relation (``e >= 1``, ``a == b``) or ``lb <= expr <= ub``."""
+        """Declare a constraint family: a relation (``e >= 1``, ``a == b``) or ``lb <= expr <= ub``.
+
+        One of ``lb``/``ub`` may be an expression: it moves into the body (``expr - lb >= 0``).
+        """
         _check_name("constraint", name, self.constraints)
         if isinstance(constraint, Relation):
             if lb is not None or ub is not None:
@@ -127,8 +216,10 @@ class Model:
             if lb is None and ub is None:
                 raise ModelError(f"constraint {name}: an expression needs lb and/or ub")
             body = as_expr(constraint)
-            lo = -np.inf if lb is None else lb
-            hi = np.inf if ub is None else ub
+            if isinstance(lb, Expr) or isinstance(ub, Expr):
+                body, lb, ub = _bound_into_body(name, body, lb, ub)
+            lo = -np.inf if lb is None else _constant_bound(name, "lb", lb)
+            hi = np.inf if ub is None else _constant_bound(name, "ub", ub)
         shape = np.broadcast_shapes(body.shape, np.shape(lo), np.shape(hi))
         affine = flatten(body, shape, self, f"constraint {name}")
         size = affine.size

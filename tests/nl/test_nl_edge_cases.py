@@ -36,7 +36,8 @@ def test_constant_only_constraint_moves_the_constant_into_its_bounds(tmp_path):
 def test_fixed_free_and_one_sided_bounds(tmp_path):
     m = mg.Model("bounds")
     x = m.var("x", 4, lb=[-np.inf, 0, -np.inf, 1], ub=[np.inf, np.inf, 3, 2], init=[0, 1, 2, 1.5])
-    x.fix(7.0, mask=[False, False, False, True])
+    with pytest.warns(mg.ModelWarning, match=r"x\[3\]: fixed at 7, outside its declared bounds \[1, 2\]"):
+        x.fix(7.0, mask=[False, False, False, True])
     m.minimize(mg.sum(x))
     m.subject_to("free", x[0] + x[1], lb=-np.inf, ub=np.inf)
     nlmap, p = _roundtrip(m, tmp_path)
