@@ -18,6 +18,7 @@ from typing import BinaryIO
 import numpy as np
 
 from ..model.model import Model
+from .interruption import InterruptGuard
 from ..templating import render_template
 from .layout import Entries, Layout, layout
 from .names import column_names, row_names
@@ -460,7 +461,9 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
         targets[".col"] = Path(f"{stub_path}.col")
     stub_path.parent.mkdir(parents=True, exist_ok=True)
     temps = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in targets.items()}
+    guard = InterruptGuard()  # SIGTERM and Ctrl-C raise, so that `finally` removes the temporary files
     try:
+        guard.start()
         with open(temps[".nl"], "wb") as out:
             out.write(header.encode("ascii"))
             text_comments = comments and not binary
@@ -473,10 +476,12 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
                 with open(temps[key], "w", encoding="ascii") as out:
                     if len(labels):
                         out.write("\n".join(labels.tolist()) + "\n")
-        for key, path in targets.items():
-            os.replace(temps[key], path)
+        with guard.deferred():
+            for key, path in targets.items():
+                os.replace(temps[key], path)
     finally:
         for tmp in temps.values():
             if tmp.exists():
                 tmp.unlink()
+        guard.stop()
     return NLMap.from_layout(model, lay, targets[".nl"], targets.get(".row"), targets.get(".col"), binary)
