@@ -158,6 +158,10 @@ class Expr:
         from .arrays import reshape
         return reshape(self, shape[0] if len(shape) == 1 else shape, order)
 
+    def ravel(self) -> Expr:
+        """The family as one axis, in C order, as ``ndarray.ravel``."""
+        return self.reshape(-1)
+
     def sum(self, axis: int | tuple[int, ...] | None = None) -> Expr:
         """``mg.sum(self, axis)``, as ``ndarray.sum``."""
         return sum_(self, axis)
