@@ -43,10 +43,11 @@ _UFUNC_SPECIAL: dict[np.ufunc, Callable[..., Any]] = {
     np.positive: as_expr,
     np.square: lambda x: apply("pow", x, 2.0),
     np.reciprocal: lambda x: apply("div", 1.0, x),
-    np.matmul: lambda a, b: matmul(a, b),
-    np.greater_equal: lambda a, b: as_expr(a) >= b,
-    np.less_equal: lambda a, b: as_expr(a) <= b,
-    np.equal: lambda a, b: as_expr(a) == b,
+    np.matmul: lambda a, b: matmul(a, b),  # defined below
+    # `array <= x` is `x >= array`, as Python's reflected comparison made it: the body stays `x - array`
+    np.greater_equal: lambda a, b: a >= b if isinstance(a, Expr) else b <= a,
+    np.less_equal: lambda a, b: a <= b if isinstance(a, Expr) else b >= a,
+    np.equal: lambda a, b: a == b if isinstance(a, Expr) else b == a,
     np.less: _strict,
     np.greater: _strict,
     np.not_equal: _not_equal,

@@ -1,6 +1,7 @@
 """The Model: registries of variable arrays, constraint families and objectives."""
 from __future__ import annotations
 
+import os
 import re
 import sys
 import warnings
@@ -17,7 +18,7 @@ from .family import Family, Objective, instance_label, flatten
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 _SUFFIX_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 INT32 = np.iinfo(np.int32)
-_PACKAGE = str(Path(__file__).resolve().parent.parent)
+_PACKAGE = str(Path(__file__).resolve().parent.parent) + os.sep
 
 
 def _check_name(kind: str, name: str, taken: dict[str, Any]) -> None:

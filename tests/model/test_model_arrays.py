@@ -145,3 +145,11 @@ def test_an_array_operand_of_in_place_arithmetic_is_refused():
     values = np.ones((3, 4))
     with pytest.raises(TypeError, match=r"a = a \+ expr"):
         values += x
+
+
+def test_an_array_on_the_left_of_a_comparison_keeps_the_family_in_the_body():
+    m = mg.Model()
+    x = m.var("x", 3)
+    for relation, lo, hi in ((np.ones(3) <= x, 0.0, np.inf), (np.float64(2.0) >= x, -np.inf, 0.0), (np.zeros(3) == x, 0.0, 0.0)):
+        assert isinstance(relation.body, Apply) and relation.body.op == "sub" and relation.body.args[0] is x
+        assert (relation.lo, relation.hi) == (lo, hi)
