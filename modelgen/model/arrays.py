@@ -174,8 +174,8 @@ def stack(arrays: Sequence[ArrayLike], axis: int = 0) -> Any:
 
 
 def hstack(arrays: Sequence[ArrayLike]) -> Any:
-    """``numpy.hstack``: concatenate along axis 1, or axis 0 for one-dimensional pieces."""
-    pieces = [as_expr(a) for a in arrays]
+    """``numpy.hstack``: concatenate along axis 1, or axis 0 for one-dimensional pieces (and scalars)."""
+    pieces = [reshape(p, 1) if p.ndim == 0 else p for p in map(as_expr, arrays)]
     return concatenate(pieces, axis=0 if all(p.ndim <= 1 for p in pieces) else 1)
 
 

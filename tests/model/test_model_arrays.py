@@ -51,6 +51,7 @@ BUILDS = {
     "concatenate flat": lambda x, y: np.concatenate([x ** 2, y[1:] ** 3], axis=None),
     "stack": lambda x, y: np.stack([np.sin(x[0]) * y[1], np.sin(y[2]) * x[1]], axis=-1),
     "hstack and vstack": lambda x, y: np.hstack([x, y]) + np.vstack([x[0], y[1:]]).sum(),
+    "hstack of scalars": lambda x, y: np.hstack([x[0, 0] * y[0, 0], x[1, 1] * y[2, 2]]),
     "where": lambda x, y: np.where(MASK, x ** 2 * 3.0, y ** 2 * np.arange(4.0)),
     "where broadcast": lambda x, y: np.where(MASK[None, :] & np.array([[True], [False], [True]]), x[0] * y, y[1] * x),
     "where of sums": lambda x, y: np.where(MASK[:3], np.sum(x * y, axis=1), np.sum(y * y, axis=1)),
