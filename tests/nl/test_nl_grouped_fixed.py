@@ -88,7 +88,7 @@ def test_sparse_matrix_rows_hold_exactly_their_nonzeros(tmp_path):
     m = mg.Model("sparse")
     x = m.var("x", 30, lb=0.1, ub=2, init=1.0)
     m.subject_to("linear", mg.dot(a, x) <= 5)
-    m.subject_to("nonlinear", mg.dot(a, mg.exp(x)) <= 50)
+    m.subject_to("nonlinear", a @ mg.exp(x) <= 50)
     m.minimize(mg.sum(x ** 2))
     nlmap = mg.write_nl(m, tmp_path / "sparse")
     p = mg.read_nl(nlmap.nl_path)
