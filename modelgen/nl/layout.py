@@ -18,6 +18,8 @@ from ..model.family import Affine
 from ..model.model import Model
 from .tokens import Fixing
 
+SPARSE_WIDTH = 32  # occurrence matrices wider than this, and mostly padding, go entry by entry
+
 
 @dataclass
 class Entries:
@@ -119,6 +121,8 @@ def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
     """
     linear = body.var.shape[1]
     past = rank[-1]
+    if body.nonlinear.shape[1] > SPARSE_WIDTH and 2 * (body.nonlinear >= 0).sum() < body.nonlinear.size:
+        return _sparse_entries(body, rank)
     cols = rank[np.hstack([body.var, body.nonlinear]) if body.nonlinear.shape[1] else body.var]
     vals = np.hstack([body.coef, np.zeros(body.nonlinear.shape)]) if body.nonlinear.shape[1] else body.coef
     cols, vals, is_linear = _sort_rows(cols, vals, np.arange(cols.shape[1]) < linear)
@@ -126,7 +130,29 @@ def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
     if cols.shape[1] > 1 and (real[:, 1:] & (cols[:, 1:] == cols[:, :-1])).any():
         return _merge_repeats(cols, vals, ~is_linear, real)
     keep = ((vals != 0) | ~is_linear) & real
+    if keep.all():
+        return np.full(len(cols), cols.shape[1]), cols.reshape(-1), vals.reshape(-1)
     return keep.sum(axis=1), cols[keep], vals[keep]
+
+
+def _sparse_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The entries of rows padded more than they are filled (grouped sums of different lengths):
+    every (row, column) occurrence as one key, duplicates summed by ``unique``."""
+    size, past = len(body.shift), int(rank[-1])
+    linear_rows = np.repeat(np.arange(size), body.var.shape[1])
+    nonlinear_rows = np.repeat(np.arange(size), body.nonlinear.shape[1])
+    rows = np.concatenate([linear_rows, nonlinear_rows])
+    cols = rank[np.concatenate([body.var.reshape(-1), body.nonlinear.reshape(-1)])]
+    vals = np.concatenate([body.coef.reshape(-1), np.zeros(nonlinear_rows.size)])
+    is_nonlinear = np.arange(len(rows)) >= linear_rows.size
+    real = cols != past
+    keys, inverse = np.unique(rows[real] * (past + 1) + cols[real], return_inverse=True)
+    summed = np.bincount(inverse, weights=vals[real], minlength=len(keys))
+    nonlinear = np.zeros(len(keys), dtype=bool)
+    nonlinear[inverse[is_nonlinear[real]]] = True
+    keep = (summed != 0) | nonlinear
+    rows, cols = np.divmod(keys[keep], past + 1)
+    return np.bincount(rows, minlength=size), cols, summed[keep]
 
 
 def _sort_rows(cols: np.ndarray, vals: np.ndarray, linear: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

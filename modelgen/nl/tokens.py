@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
-from ..model.evaluate import evaluate
-from ..model.expr import Apply, Const, Expr, GroupSum, Sum, VarRef, ragged_ranges
+from ..model.expr import (BINARY_FUNCTIONS, UNARY_FUNCTIONS, Apply, Const, Expr, GroupSum, Sum, VarRef,
+                          group_totals, ragged_ranges)
 from .opcodes import BY_NAME
 
 ROW, OP, COUNT, VAR, NUMBER = range(5)  # token kinds; ROW opens a record (``C12``, ``O0 0``)
@@ -135,64 +135,74 @@ class _Folded(Plan):
         self.inner.place(out, elements[~folded], starts[~folded])
 
 
-def _constant_mask(node: Expr, full: tuple[int, ...], fixing: Fixing) -> np.ndarray:
-    """Per element of ``full``: does ``node`` depend on fixed variables only?"""
-    if isinstance(node, Const):
-        return np.ones(full, dtype=bool)
-    if isinstance(node, VarRef):
-        return np.broadcast_to(fixing.mask[node.index], full)
-    if isinstance(node, Sum):
-        return _constant_mask(node.arg, full + (node.terms,), fixing).all(axis=-1)
-    if isinstance(node, GroupSum):
-        inner = _constant_mask(node.arg, node.arg.shape, fixing).astype(np.int64)
-        cumulative = np.concatenate([[0], np.cumsum(inner)])
-        return np.broadcast_to((cumulative[node.indptr[1:]] - cumulative[node.indptr[:-1]] == node.counts)
-                               .reshape(node.shape), full)
-    assert isinstance(node, Apply)
-    mask = _constant_mask(node.args[0], full, fixing)
-    for arg in node.args[1:]:
-        mask = mask & _constant_mask(arg, full, fixing)
-    return mask
+@dataclass
+class _Analysed:
+    """A node's plan, and where it depends on fixed variables only (``constant``) with its
+    value there (``value``), both over the node's elements; no values without fixed variables."""
+
+    plan: Plan
+    constant: np.ndarray | None = None
+    value: np.ndarray | None = None
 
 
 def plan(node: Expr, full: tuple[int, ...], fixing: Fixing | None = None) -> Plan:
-    """The token plan of ``node`` over the elements of ``full`` (C order), fixed variables folded."""
-    if fixing is not None and fixing.mask.any():
-        mask = _constant_mask(node, full, fixing).reshape(-1)
-        if mask.any() and not isinstance(node, Const):
-            values = _folded_values(node, full, fixing, mask)
-            if mask.all():
-                return _Number(values, mask.size)
-            return _Folded(_plan_node(node, full, fixing), mask, values)
-    return _plan_node(node, full, fixing)
+    """The token plan of ``node`` over the elements of ``full`` (C order); sub-trees whose variables
+    are all fixed become the number they evaluate to, computed once bottom-up."""
+    folding = fixing if fixing is not None and fixing.mask.any() else None
+    return _analyse(node, full, folding).plan
 
 
-def _folded_values(node: Expr, full: tuple[int, ...], fixing: Fixing, mask: np.ndarray) -> np.ndarray:
-    """The values of ``node`` at the fixed values (meaningful where ``mask`` says it is constant)."""
-    with np.errstate(all="ignore"):
-        values = np.broadcast_to(evaluate(node, fixing.values), full).reshape(-1).astype(float)
-    if not np.isfinite(values[mask]).all():
-        raise ModelError("an expression of fixed variables only is not finite at their fixed values")
-    return values
-
-
-def _plan_node(node: Expr, full: tuple[int, ...], fixing: Fixing | None) -> Plan:
+def _analyse(node: Expr, full: tuple[int, ...], fixing: Fixing | None) -> _Analysed:
     size = int(np.prod(full, dtype=np.int64))
     if isinstance(node, Const):
-        if node.is_scalar():
-            return _Number(float(node.value), size)
-        return _Number(np.ascontiguousarray(np.broadcast_to(node.value, full)).reshape(-1), size)
+        values = None if node.is_scalar() else np.ascontiguousarray(np.broadcast_to(node.value, full)).reshape(-1)
+        plan_ = _Number(float(node.value) if values is None else values, size)
+        if fixing is None:
+            return _Analysed(plan_)
+        return _Analysed(plan_, np.ones(size, dtype=bool), np.broadcast_to(node.value, full).reshape(-1))
     if isinstance(node, VarRef):
-        return _Variable(np.ascontiguousarray(np.broadcast_to(node.index, full)).reshape(-1))
+        index = np.ascontiguousarray(np.broadcast_to(node.index, full)).reshape(-1)
+        if fixing is None:
+            return _Analysed(_Variable(index))
+        return _folded(_Variable(index), fixing.mask[index], fixing.values[index])
     if isinstance(node, Sum):
+        inner = _analyse(node.arg, full + (node.terms,), fixing)
         indptr = np.arange(0, size * node.terms + 1, node.terms, dtype=np.int64)
-        return _Terms(plan(node.arg, full + (node.terms,), fixing), indptr)
+        plan_ = _Terms(inner.plan, indptr)
+        if fixing is None:
+            return _Analysed(plan_)
+        return _folded(plan_, inner.constant.reshape(size, node.terms).all(axis=1),
+                       inner.value.reshape(size, node.terms).sum(axis=1))
     if isinstance(node, GroupSum):
         if node.shape != full:
             raise ValueError(f"a grouped sum of shape {node.shape} inside a family of shape {full}")
-        return _Terms(plan(node.arg, node.arg.shape, fixing), node.indptr)
+        inner = _analyse(node.arg, node.arg.shape, fixing)
+        plan_ = _Terms(inner.plan, node.indptr)
+        if fixing is None:
+            return _Analysed(plan_)
+        return _folded(plan_, group_totals(inner.constant.astype(np.int64), node.indptr) == node.counts,
+                       group_totals(inner.value, node.indptr))
     assert isinstance(node, Apply)
-    return _Operator(BY_NAME[node.op].code, [plan(a, full, fixing) for a in node.args])
+    operands = [_analyse(a, full, fixing) for a in node.args]
+    plan_ = _Operator(BY_NAME[node.op].code, [o.plan for o in operands])
+    if fixing is None:
+        return _Analysed(plan_)
+    constant = operands[0].constant
+    for operand in operands[1:]:
+        constant = constant & operand.constant
+    function = UNARY_FUNCTIONS[node.op] if len(operands) == 1 else BINARY_FUNCTIONS[node.op]
+    with np.errstate(all="ignore"):
+        value = function(*(o.value for o in operands))
+    return _folded(plan_, constant, value)
+
+
+def _folded(plan_: Plan, constant: np.ndarray, value: np.ndarray) -> _Analysed:
+    """``plan_`` with the elements where it is ``constant`` written as their ``value``."""
+    if constant.any():
+        if not np.isfinite(value[constant]).all():
+            raise ModelError("an expression of fixed variables only is not finite at their fixed values")
+        plan_ = _Number(value.astype(float), len(constant)) if constant.all() else _Folded(plan_, constant, value)
+    return _Analysed(plan_, constant, value)
 
 
 def family_plan(terms: list[Expr], shape: tuple[int, ...], fixing: Fixing | None = None,
