@@ -1,7 +1,8 @@
 """``modelgen solve SCENARIO``: build, write, solve, read, check and plot one trajectory scenario.
 
 Writes into ``--out DIR``: the commented ``.nl`` with ``.row``/``.col``, the ``.sol``, the solver
-log, the PNG figures and ``results.json``; prints one progress line per stage. The work is
+log, the PNG figures and ``results.json``; prints one line per stage and, during a solve, the
+solver's progress (:mod:`modelgen.cli.progress`). The work is
 :func:`modelgen.trajectory.solve_scenario`; this module parses and prints.
 """
 from __future__ import annotations
@@ -19,6 +20,8 @@ from modelgen.runner import STOP_GRACE_S
 from modelgen.trajectory import problem, scenario
 from modelgen.trajectory.nodes import NODE_FAMILIES
 from modelgen.trajectory.pipeline import SolveOptions, solve_scenario
+
+from .progress import PROGRESS_INTERVAL_S, SolveConsole
 
 
 def register(subparsers: Any) -> None:
@@ -52,14 +55,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--binary", action="store_true", help="write a binary .nl (no comments then)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures and animation.html")
     p.add_argument("--gif", action="store_true", help="also write the animation as animation.gif")
-    p.add_argument("--log", action="store_true", help="stream the solver's log")
+    p.add_argument("--log", action="store_true", help="stream the solver's log (instead of its progress line)")
+    p.add_argument("--progress-interval", type=float, default=PROGRESS_INTERVAL_S, metavar="SECONDS",
+                   help="seconds between the solver's progress lines when the output is not a terminal "
+                        f"(default {PROGRESS_INTERVAL_S:g}; on a terminal the line is updated in place)")
     p.add_argument("--json", action="store_true", help="print results.json to stdout at the end")
     p.set_defaults(func=run_command)
-
-
-def _stage(n: int, total: int, name: str, text: str, seconds: float | None = None) -> None:
-    took = f" ({seconds:.3f} s)" if seconds is not None else ""
-    print(f"[{n}/{total}] {name:<8} {text}{took}", flush=True)
 
 
 def configure(args: argparse.Namespace) -> scenario.Scenario:
@@ -78,29 +79,28 @@ def configure(args: argparse.Namespace) -> scenario.Scenario:
     return sc
 
 
-def options_from(args: argparse.Namespace, out: Path) -> SolveOptions:
-    """The SolveOptions that the command line asks for."""
+def options_from(args: argparse.Namespace, out: Path, console: SolveConsole | None = None) -> SolveOptions:
+    """The SolveOptions that the command line asks for; the solver's log goes to stdout with ``--log``,
+    else to ``console``'s progress line when there is one."""
+    solver_log = sys.stdout if args.log else (console.solver_log() if console else None)
     return SolveOptions(solver=args.solver, solver_options=solvers.parse_options(args.option),
                         time_limit=args.timeout, stop_grace=args.stop_grace, out_dir=out, plots=not args.no_plots,
                         gif=args.gif, binary=args.binary, comments=not args.binary,
-                        log=sys.stdout if args.log else None,
+                        log=solver_log,
                         avoidance=args.avoidance, refine=args.refine, paper=args.paper)
 
 
 def stage_printer() -> Callable[[str, str, float], None]:
     """An ``on_stage`` that prints ``[n] stage message (seconds)``, numbering the lines."""
-    count = iter(range(1, 1 << 30))
-
-    def show(stage: str, message: str, seconds: float) -> None:
-        print(f"[{next(count)}] {stage:<8} {message} ({seconds:.3f} s)", flush=True)
-    return show
+    return SolveConsole().stage
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Run the pipeline; exit 0 when the solver reports a solution, 1 otherwise."""
     sc = configure(args)
     out = args.out or Path("results") / sc.name
-    outcome = solve_scenario(sc, options_from(args, out), stage_printer())
+    console = SolveConsole(sys.stdout, args.progress_interval)
+    outcome = solve_scenario(sc, options_from(args, out, console), console.stage)
     print(f"results: {outcome.files['results']} (total {outcome.wall_time_s:.2f} s)", flush=True)
     if args.json:
         print(json.dumps(outcome.to_json(), indent=2))

@@ -42,6 +42,7 @@ StageCallback = Callable[[str, str, float], None]
 STAGES = ("load", "initial", "build", "write", "solve", "read", "checks", "plots")
 ROUND_STAGES = ("build", "write", "solve", "read")
 LIMIT_MARGIN_S = 2.0
+LISTED_VEHICLES = 6  # progress lines name every vehicle's value up to this many vehicles
 
 
 @dataclass(frozen=True)
@@ -142,6 +143,7 @@ class ScenarioResult:
     pairs_certified: int | None = None
     pairs_uncertified: int | None = None
     kkt_time_s: float | None = None
+    initial_durations: dict[str, float] = field(default_factory=dict)
 
     @property
     def objective(self) -> float | None:
@@ -185,6 +187,7 @@ class ScenarioResult:
             "has_point": self.has_point,
             "finishing_times": self.finishing_times,
             "durations": {tr.name: tr.T for tr in self.trajectories},
+            "initial_durations": self.initial_durations,
             "min_separation_ratio": None if sep is None else sep["min_ratio"],
             "min_separation_ratio_poly": None if sep is None else sep["min_ratio_poly"],
             "separation": sep,
@@ -264,6 +267,7 @@ class _Case:
         self.certified: tuple[problem.Problem, list[Trajectory]] | None = None   # what the certification is of
         self.refinement_note: str | None = None
         self.alarm = False
+        self.initial_durations: dict[str, float] = {}
 
     def remaining(self) -> float | None:
         return None if self.deadline is None else self.deadline - time.perf_counter()
@@ -333,6 +337,7 @@ class _Case:
         self.plan = Plan.of(self.options, sc)
         self.sc = sc = self.plan.scenario
         guesses = self.timed("initial", lambda: initial_guesses(sc), lambda g: _initial_line(sc, g))
+        self.initial_durations = {g.name: g.T for g in guesses}
         self.solver_path = solvers.find_solver(self.options.solver or sc.solver)
         self.profile = solvers.solver_profile(self.options.profile, self.solver_path)
         defaults = {**self.profile.trajectory_options, **(self.profile.rounds_options if self.plan.rounds else {})}
@@ -546,7 +551,7 @@ class _Case:
             refinement_note=self.refinement_note,
             pairs_certified=None if cert is None else cert.proved + cert.certified,
             pairs_uncertified=None if cert is None else cert.n_uncertified,
-            kkt_time_s=self.kkt_time if res else None)
+            kkt_time_s=self.kkt_time if res else None, initial_durations=self.initial_durations)
         if self.temporary:
             shutil.rmtree(self.out, ignore_errors=True)
             outcome.files = {}
@@ -608,7 +613,8 @@ def _build_line(prob: problem.Problem) -> str:
 
 
 def _initial_line(sc: Scenario, guesses: list[Trajectory]) -> str:
-    return f"{sc.initial} guess, duals from it; durations " + ", ".join(f"{g.name}={g.T:.2f}s" for g in guesses)
+    return f"{sc.initial} guess, duals from it; durations " + _per_vehicle({g.name: g.T for g in guesses}, 2,
+                                                                           "shortest", "longest")
 
 
 def _solve_line(result: Result) -> str:
@@ -619,7 +625,17 @@ def _solve_line(result: Result) -> str:
 def _read_line(trajs: list[Trajectory]) -> str:
     if not trajs:
         return "the solver returned no point"
-    return "finishing times " + ", ".join(f"{tr.name} = {tr.tf:.3f} s" for tr in trajs)
+    return "finishing times " + _per_vehicle({tr.name: tr.tf for tr in trajs}, 3, "first", "last")
+
+
+def _per_vehicle(values: dict[str, float], digits: int, low: str, high: str) -> str:
+    """Every vehicle's value up to ``LISTED_VEHICLES`` vehicles, else the range and the vehicles at its
+    ends, so that a progress line stays short at any size (``results.json`` keeps every value)."""
+    if len(values) <= LISTED_VEHICLES:
+        return ", ".join(f"{name} = {value:.{digits}f} s" for name, value in values.items())
+    first, last = min(values, key=values.get), max(values, key=values.get)
+    return (f"{values[first]:.{digits}f} to {values[last]:.{digits}f} s over {len(values)} vehicles "
+            f"({low} {first}, {high} {last})")
 
 
 def _checks_line(found: dict[str, Any]) -> str:
