@@ -5,9 +5,10 @@
 Each of ``--repeat`` rounds runs in a fresh process, as ``modelgen solve`` does: it solves
 ``crossing(N, seed)`` without plots, then times what the plots stage does, part by part
 (``trajectories.png``, which includes matplotlib's import, ``relative_motion.png``,
-``animation.html``), and counts the warnings they raise. The peer is the same case's solves (the
-solver processes of all rounds), measured in the same process. The last line is the median round's
-``plots / solves: <number>x (plots <seconds> s, solves <seconds> s, <n> warnings)``. ``--smoke`` is
+``animation.html``), wall seconds and the plots' CPU seconds (which a busy machine inflates
+less), and counts the warnings they raise. The peer is the same case's solves (the solver
+processes of all rounds), measured in the same process. The last line is the median round's
+``plots / solves: <number>x (plots <seconds> s, <seconds> s of CPU, solves <seconds> s, <n> warnings)``. ``--smoke`` is
 a crossing of 10, one round.
 """
 from __future__ import annotations
@@ -50,12 +51,14 @@ def timed_round(args: argparse.Namespace, folder: Path) -> dict[str, float]:
              "relative_motion": lambda: plots.plot_relative_motion(sc, trajs, folder / "relative_motion.png", sep["pairs"]),
              "animation": lambda: animation.write_animation(sc, trajs, folder, sep)}
     seconds: dict[str, float] = {"solves": result.times["solve"]}
+    cpu = time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         for name, work in parts.items():
             start = time.perf_counter()
             work()
             seconds[name] = time.perf_counter() - start
+    seconds["plots_cpu"] = time.process_time() - cpu
     seconds["warnings"] = len(caught)
     return seconds
 
@@ -75,13 +78,13 @@ def main() -> None:
     for entry in rounds:
         entry["plots"] = sum(entry[name] for name in names)
     print(f"crossing traffic of {args.vehicles} (seed {args.seed}): seconds per part of the plots stage")
-    print(f"{'round':<6}" + "".join(f"{name:>16}" for name in (*names, "plots", "solves")) + f"{'warnings':>10}")
+    columns = (*names, "plots", "plots_cpu", "solves")
+    print(f"{'round':<6}" + "".join(f"{name:>16}" for name in columns) + f"{'warnings':>10}")
     for index, entry in enumerate(rounds):
-        print(f"{index + 1:<6}" + "".join(f"{entry[name]:>16.3f}" for name in (*names, "plots", "solves"))
-              + f"{entry['warnings']:>10d}")
+        print(f"{index + 1:<6}" + "".join(f"{entry[name]:>16.3f}" for name in columns) + f"{entry['warnings']:>10d}")
     median = sorted(rounds, key=lambda entry: entry["plots"])[len(rounds) // 2]
     print(f"plots / solves: {median['plots'] / median['solves']:.2f}x (plots {median['plots']:.2f} s, "
-          f"solves {median['solves']:.2f} s, {median['warnings']} warnings)")
+          f"{median['plots_cpu']:.2f} s of CPU, solves {median['solves']:.2f} s, {median['warnings']} warnings)")
 
 if __name__ == "__main__":
     main()

@@ -30,7 +30,7 @@ SCRIPTS = [
     ("evaluation.py", r"Table I case 1 per call, ours / baseline: constraints \d+\.\d\dx, Jacobian \d+\.\d\dx, "
                       r"Hessian \d+\.\d\dx", (), True),
     ("scaling.py", r"largest N solved and certified in under 60 s: (\d+|none)", (), True),
-    ("plots.py", r"plots / solves: \d+\.\d\dx \(plots \d+\.\d\d s, solves \d+\.\d\d s, 0 warnings\)", ("matplotlib",), True),
+    ("plots.py", r"plots / solves: \d+\.\d\dx \(plots \d+\.\d\d s, \d+\.\d\d s of CPU, solves \d+\.\d\d s, 0 warnings\)", ("matplotlib",), True),
     ("linear_solvers.py", r"ldlt / MUMPS Ipopt time \(geometric mean, both optimal\): trajectories \d+\.\d\dx, "
                           r"corpus (\d+\.\d\d|nan)x", (), True),
 ]

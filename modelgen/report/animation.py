@@ -5,11 +5,11 @@ Both draw the frames of :func:`frame_data`: every vehicle's x–y position on th
 polynomials (the interpolant the checks use) at equally spaced times over the whole encounter,
 its separation disk (half the separation, so that two disks overlap exactly when a pair is closer
 than the separation), obstacles while they exist (moving ones moving), the pairs closer than the
-separation, and the minimum pairwise separation ratio against time.
+separation (in :data:`~modelgen.report.palette.TOO_CLOSE`, a colour no vehicle has), and the
+minimum pairwise separation ratio against time.
 """
 from __future__ import annotations
 
-import colorsys
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from modelgen.report.palette import TOO_CLOSE, vehicle_colours
 from modelgen.templating import render_template
 from modelgen.trajectory.checks import zone_shape
 from modelgen.trajectory.scenario import ObstacleSpec, Scenario
@@ -27,22 +28,30 @@ GIF_FRAMES = 120  # frames of the GIF: the same animation at half the page's fra
 PLAYBACK_S = 12.0  # wall seconds for the whole encounter at speed 1
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)
 CLOSE_BELOW = 1.0 - 1e-6  # a pair is highlighted when its ratio is below this
+LABELS_APART_BELOW = 3.0  # the page turns the names of a pair below this ratio away from each other
 LABELS_UP_TO = 12  # vehicle names are shown by default up to this many vehicles
-CHART_WIDTH, CHART_HEIGHT, CHART_PAD = 1000.0, 150.0, 36.0
-STAGE_ASPECT = 2.2  # width / height of the page's drawing area at 1280 px, which sizes dots and text
-TAB10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+CHART_WIDTH, CHART_HEIGHT, CHART_PAD, CHART_TOP = 1000.0, 150.0, 36.0, 10.0
+CHART_LINEAR_UP_TO, CHART_LINEAR_SHARE = 2.0, 0.7  # the chart is linear up to this ratio, in this share of its height
+CHART_TICK_GAP = 12.0  # least distance between the chart's tick labels, in its units (about pixels)
+# The title and controls above the map and the chart below it take this much of the window's height
+# (em): the map is as tall as the rest. At 1280 x 1000 px (a viewport of 1280 x 857) that leaves it
+# at most this room (px), which sizes its dots and text.
+STAGE_OTHER_EM, STAGE_ROOM_PX = 17.5, (1150.0, 577.0)
+DOT_PX, LABEL_PX, SCALE_PX = 4.6, 13.8, 12.6
 
 
 @dataclass(frozen=True)
 class Frames:
     """The animation's data: ``times`` (F), x–y ``positions`` (F × V × 2, NaN while a vehicle does
     not exist), ``ratio`` (F: the minimum pairwise separation ratio, infinite while fewer than two
-    vehicles coexist) and ``close`` (per frame, the vehicle index pairs below the separation)."""
+    vehicles coexist), ``close`` (per frame, the vehicle index pairs below the separation) and
+    ``near`` (per frame, the pairs below ``LABELS_APART_BELOW``)."""
 
     times: np.ndarray
     positions: np.ndarray
     ratio: np.ndarray
     close: list[list[tuple[int, int]]]
+    near: list[list[tuple[int, int]]]
 
 
 def frame_times(trajs: list[Trajectory], count: int = FRAMES) -> np.ndarray:
@@ -59,6 +68,7 @@ def frame_data(scenario: Scenario, trajs: list[Trajectory], count: int = FRAMES)
     sep = scenario.separation
     ratio = np.full(count, np.inf)
     close: list[list[tuple[int, int]]] = [[] for _ in range(count)]
+    near: list[list[tuple[int, int]]] = [[] for _ in range(count)]
     if sep is not None and len(trajs) > 1:
         zone = np.stack([tr.poly_positions(times, sep.axes).T for tr in trajs], axis=1)  # F × V × D
         first, second = np.triu_indices(len(trajs), k=1)
@@ -67,15 +77,9 @@ def frame_data(scenario: Scenario, trajs: list[Trajectory], count: int = FRAMES)
         ratio = pair_ratio.min(axis=1)
         for frame, pair in zip(*np.nonzero(pair_ratio < CLOSE_BELOW)):
             close[frame].append((int(first[pair]), int(second[pair])))
-    return Frames(times, positions, ratio, close)
-
-
-def colours(count: int) -> list[str]:
-    """matplotlib's default cycle up to ten vehicles (as in the PNG figures), else hues a golden angle apart."""
-    if count <= len(TAB10):
-        return list(TAB10[:count])
-    rgb = (colorsys.hls_to_rgb((index * 0.381966) % 1.0, 0.42, 0.7) for index in range(count))
-    return ["#" + "".join(f"{round(255 * c):02x}" for c in colour) for colour in rgb]
+        for frame, pair in zip(*np.nonzero(pair_ratio < LABELS_APART_BELOW)):
+            near[frame].append((int(first[pair]), int(second[pair])))
+    return Frames(times, positions, ratio, close, near)
 
 
 def _view(positions: np.ndarray, radius: float) -> tuple[float, float, float, float]:
@@ -114,19 +118,31 @@ def _rounded(values: np.ndarray, digits: int = 3) -> list[float | None]:
 
 
 def _chart(data: Frames, checks: dict[str, Any] | None) -> dict[str, Any] | None:
-    """The minimum-ratio chart in its own coordinates: the curve as an SVG path, the ratio-1 line,
-    ticks, and the checks' minimum (dense grid, polished) as a point."""
+    """The minimum-ratio chart in its own coordinates: the curve as an SVG path over the frames from the
+    first to the last where two vehicles or more exist, the ratio-1 line, ticks, and the checks'
+    minimum (dense grid, polished) as a point. The ratio's scale is linear from just below its
+    minimum to ``CHART_LINEAR_UP_TO`` (the range that matters, near 1) and logarithmic above, up to
+    its maximum."""
     finite = np.isfinite(data.ratio)
     if not finite.any():
         return None
-    top = float(np.clip(np.ceil(data.ratio[finite].max() * 2) / 2, 1.5, 4.0))
-    t0, t1 = data.times[0], data.times[-1]
+    present = np.flatnonzero(finite)
+    t0, t1 = data.times[present[0]], data.times[present[-1]]
+    low = np.floor(min(float(data.ratio[finite].min()), 0.9) * 10) / 10
+    split = CHART_LINEAR_UP_TO
+    high = max(float(data.ratio[finite].max()), split)
+    share = CHART_LINEAR_SHARE if high > split * 1.01 else 1.0
+    bottom = CHART_HEIGHT - 20
 
     def x_of(t: float) -> float:
         return CHART_PAD + (t - t0) / max(t1 - t0, 1e-12) * (CHART_WIDTH - 2 * CHART_PAD)
 
     def y_of(r: float) -> float:
-        return CHART_HEIGHT - 20 - min(r, top) / top * (CHART_HEIGHT - 30)
+        if r <= split:
+            fraction = (max(r, low) - low) / (split - low) * share
+        else:
+            fraction = share + float(np.log(r / split) / np.log(high / split)) * (1 - share)
+        return round(bottom - fraction * (bottom - CHART_TOP), 1)
 
     commands, pen_down = [], False
     for t, r, ok in zip(data.times, data.ratio, finite):
@@ -139,15 +155,23 @@ def _chart(data: Frames, checks: dict[str, Any] | None) -> dict[str, Any] | None
         if entry["time_of_min_poly"] is not None:
             minimum = {"x": x_of(entry["time_of_min_poly"]), "y": y_of(entry["poly"]), "pair": pair,
                        "ratio": entry["poly"], "time": entry["time_of_min_poly"]}
-    ticks = [{"y": y_of(r), "label": f"{r:g}"} for r in np.arange(0.0, top + 1e-9, 0.5)]
-    return {"path": " ".join(commands), "one": y_of(1.0), "ticks": ticks, "minimum": minimum,
-            "left": CHART_PAD, "right": CHART_WIDTH - CHART_PAD, "bottom": CHART_HEIGHT - 20,
-            "cursor": x_of(t0), "start": f"{t0:.1f}", "end": f"{t1:.1f}", "width": CHART_WIDTH, "height": CHART_HEIGHT}
+    step = 0.25 if split - low <= 1.25 else 0.5
+    linear = np.arange(np.ceil(low / step) * step, split + 1e-9, step)
+    logarithmic = [2.0 ** k for k in range(2, 64) if 2.0 ** k <= high] if share < 1 else []
+    ticks: list[dict[str, Any]] = []
+    for r in (1.0, split, low, *linear, *logarithmic):  # by priority: a tick too near one kept is left out
+        if all(abs(y_of(r) - tick["y"]) >= CHART_TICK_GAP for tick in ticks):
+            ticks.append({"y": y_of(r), "label": f"{r:g}"})
+    return {"path": " ".join(commands), "one": y_of(1.0), "split": y_of(split) if share < 1 else None,
+            "ticks": ticks, "minimum": minimum, "left": CHART_PAD, "right": CHART_WIDTH - CHART_PAD,
+            "bottom": bottom, "top": CHART_TOP, "t0": float(t0), "t1": float(t1), "cursor": x_of(t0),
+            "start": f"{t0:.1f}", "end": f"{t1:.1f}", "width": CHART_WIDTH, "height": CHART_HEIGHT,
+            "linear_up_to": f"{split:g}"}
 
 
-def _fitted(view: tuple[float, float, float, float]) -> float:
-    """The view's extent along the drawing area's width once fitted into it (user units)."""
-    return max(view[2], view[3] * STAGE_ASPECT)
+def _units_per_px(view: tuple[float, float, float, float]) -> float:
+    """User units per screen pixel on the map panel at 1280 x 1000 px, which fits the view into ``STAGE_ROOM_PX``."""
+    return max(view[2] / STAGE_ROOM_PX[0], view[3] / STAGE_ROOM_PX[1])
 
 
 def _scale_bar(view: tuple[float, float, float, float]) -> dict[str, Any]:
@@ -158,7 +182,7 @@ def _scale_bar(view: tuple[float, float, float, float]) -> dict[str, Any]:
     length = max(m * step for m in (1, 2, 5) if m * step <= raw)
     label = f"{length / 1000:g} km" if length >= 1000 else f"{length:g} m"
     return {"x": x + width * 0.03, "y": y + height * 0.96, "length": float(length), "label": label,
-            "font": _fitted(view) * 0.011}
+            "font": _units_per_px(view) * SCALE_PX}
 
 
 def page_context(scenario: Scenario, trajs: list[Trajectory], separation_checks: dict[str, Any] | None = None,
@@ -168,7 +192,7 @@ def page_context(scenario: Scenario, trajs: list[Trajectory], separation_checks:
     sep = scenario.separation
     radius = sep.distance / 2 if sep else 0.0
     view = _view(data.positions, radius)
-    palette = colours(len(trajs))
+    palette = vehicle_colours(len(trajs))
     first = data.positions[0]
     vehicles = [{"name": tr.name, "colour": palette[v], "start": float(tr.t0), "finish": float(tr.tf),
                  "path": "M" + " L".join(f"{x:.2f},{-y:.2f}" for x, y in data.positions[:, v] if np.isfinite(x)),
@@ -181,11 +205,13 @@ def page_context(scenario: Scenario, trajs: list[Trajectory], separation_checks:
         "y": [_rounded(data.positions[:, v, 1]) for v in range(len(trajs))],
         "ratio": _rounded(data.ratio, 4),
         "close": [[index for pair in pairs for index in pair] for pairs in data.close],
+        "near": [[index for pair in pairs for index in pair] for pairs in data.near],
         "obstacles": [{"exists": o["exists"], "dx": o["dx"], "dy": o["dy"]} for o in obstacles],
         "playback_s": PLAYBACK_S,
     }
     return {"scenario": scenario, "vehicles": vehicles, "obstacles": obstacles, "view": view,
-            "dot": _fitted(view) * 0.004, "font": _fitted(view) * 0.012, "radius": radius,
+            "dot": _units_per_px(view) * DOT_PX, "font": _units_per_px(view) * LABEL_PX, "radius": radius,
+            "aspect": view[2] / view[3], "other_em": STAGE_OTHER_EM, "too_close": TOO_CLOSE,
             "zone": sep.shape if sep else None, "separation": sep, "checks": separation_checks,
             "chart": _chart(data, separation_checks), "scale": _scale_bar(view), "speeds": SPEEDS,
             "labels": len(trajs) <= LABELS_UP_TO, "frames": count, "t0": data.times[0], "t1": data.times[-1],
@@ -232,7 +258,7 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
     has_chart = sep is not None and bool(np.isfinite(data.ratio).any())
     fig = plt.figure(figsize=(8, 6), dpi=100)
     ax = fig.add_axes((0.09, 0.33, 0.88, 0.6) if has_chart else (0.09, 0.08, 0.88, 0.85))
-    palette = colours(len(trajs))
+    palette = vehicle_colours(len(trajs))
     obstacles = [(obs, ax.add_patch(_obstacle_patch(obs, k, plt))) for obs in scenario.obstacles
                  if {"x", "y"} <= set(obs.axes)]
     centres = [np.asarray(patch.center if isinstance(patch, Circle) else patch.get_xy()) for _, patch in obstacles]
@@ -242,7 +268,7 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
         markers.append(ax.plot([], [], "o", color=palette[v], ms=4)[0])
         if sep is not None:
             disks.append(ax.add_patch(plt.Circle((0, 0), sep.distance / 2 / k, color=palette[v], alpha=0.25)))
-    pairs = ax.add_collection(LineCollection([], colors="red", linewidths=2))
+    pairs = ax.add_collection(LineCollection([], colors=TOO_CLOSE, linewidths=2))
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlim(x / k, (x + width) / k)
     ax.set_ylim(-(y + height) / k, -y / k)
@@ -256,7 +282,7 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
         chart = fig.add_axes((0.09, 0.07, 0.88, 0.18))
         ratio = np.where(np.isfinite(data.ratio), data.ratio, np.nan)
         chart.plot(data.times, ratio, color="k", lw=1)
-        chart.axhline(1.0, color="red", ls="--", lw=0.8)
+        chart.axhline(1.0, color=TOO_CLOSE, ls="--", lw=0.8)
         chart.set_ylim(0, float(np.clip(np.nanmax(ratio), 1.5, 4.0)))
         chart.set_xlim(data.times[0], data.times[-1])
         chart.set_xlabel("t (s)", fontsize=8)

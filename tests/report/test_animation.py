@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from modelgen.report import animation
+from modelgen.report import animation, palette
+from modelgen.scenarios.generators import build
 from modelgen.trajectory import SolveOptions, solve_scenario
+from modelgen.trajectory.pipeline import initial_guesses
 
 
 @pytest.fixture(scope="module")
@@ -79,3 +81,49 @@ def test_gif_has_the_frames_and_size_asked_for(case2, tmp_path):
     with Image.open(path) as gif:
         assert gif.n_frames == 24
         assert gif.size == (800, 600)
+
+
+def lab(colour: str) -> np.ndarray:
+    """CIE L*a*b* (D65) of an sRGB ``#rrggbb``: distances in it follow how different colours look."""
+    rgb = np.array([int(colour[i:i + 2], 16) / 255 for i in (1, 3, 5)])
+    linear = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    xyz = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]) @ linear
+    f = np.cbrt(np.maximum(xyz / np.array([0.95047, 1.0, 1.08883]), (6 / 29) ** 3))
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+@pytest.mark.parametrize("count", [1, 4, 10, 11, 50, 100, 400])
+def test_no_vehicle_has_the_too_close_colour(count):
+    """Every vehicle colour is far from the too-close red (CIE76 distance over 35; the old a1, #b62020, was 27)."""
+    colours = palette.vehicle_colours(count)
+    assert len(colours) == count and all(re.fullmatch(r"#[0-9a-f]{6}", c) for c in colours)
+    assert len(set(colours)) == count or count > 100  # hues a golden angle apart repeat in 8 bits beyond
+    assert min(np.linalg.norm(lab(c) - lab(palette.TOO_CLOSE)) for c in colours) > 35
+
+
+@pytest.fixture(scope="module")
+def crossing50():
+    scenario = build("crossing", n=50, seed=0)
+    return scenario, initial_guesses(scenario)
+
+
+def test_ratio_chart_spans_its_axis_and_shows_the_range_near_one(crossing50):
+    """The curve runs from the chart's left edge to its right (the frames where two vehicles exist),
+    follows the ratio without a flat cap, and gives the range from its minimum to 2 (where 1 is)
+    most of its height."""
+    scenario, trajs = crossing50
+    data = animation.frame_data(scenario, trajs)
+    chart = animation.page_context(scenario, trajs)["chart"]
+    points = np.array([[float(v) for v in step[1:].split(",")] for step in chart["path"].split()])
+    assert points[0, 0] == pytest.approx(chart["left"]) and points[-1, 0] == pytest.approx(chart["right"])
+    finite = data.ratio[np.isfinite(data.ratio)]
+    assert len(points) == len(finite)
+    assert finite.max() > 8  # this encounter's ratio goes far above the old cap of 4
+    order = np.argsort(finite, kind="stable")
+    assert np.all(np.diff(points[order, 1]) <= 0.1)  # a higher ratio is never drawn lower
+    distinct = np.unique(np.round(finite[finite > 4], 1))
+    assert len(np.unique(points[np.isin(np.round(finite, 1), distinct), 1])) > len(distinct) // 2  # not flat above 4
+    assert min(points[:, 1]) == pytest.approx(chart["top"], abs=0.1)
+    height = chart["bottom"] - chart["top"]
+    y_of_two = next(tick["y"] for tick in chart["ticks"] if tick["label"] == "2")
+    assert chart["bottom"] - y_of_two >= 0.65 * height and chart["bottom"] > chart["one"] > y_of_two

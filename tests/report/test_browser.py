@@ -222,3 +222,38 @@ def test_sweep_report_fits_and_is_drawn(browser, tmp_path):
     assert browser.execute_script("return document.querySelectorAll('img').length") >= 2   # times, separation
     assert_fits(browser)
     assert_not_blank(browser, tmp_path / "sweep.png")
+
+
+def test_fifty_vehicles_fill_the_map_and_close_pairs_keep_their_names_apart(browser, tmp_path):
+    """Crossing traffic of 50 from straight lines (many close pairs, no solve), names on: the map
+    fills its panel, the map and the chart fit the window together, the names of each close pair do not
+    overlap, and the chart's cursor shows only where the chart's line is."""
+    scenario = build("crossing", n=50, seed=0)
+    trajs = initial_guesses(scenario)
+    data = animation.frame_data(scenario, trajs)
+    path = animation.write_animation(scenario, trajs, tmp_path)
+    load(browser, path)
+    browser.find_element("id", "show-labels").click()
+    stage, drawn, inner, chart_bottom = browser.execute_script("""
+        const box = (e) => { const r = e.getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; };
+        return [box(document.querySelector('.stage')), box(document.querySelector('#backdrop .paths')),
+                window.innerHeight, document.querySelector('.chart-stage').getBoundingClientRect().bottom];""")
+    assert drawn[2] >= 0.85 * stage[2] and drawn[3] >= 0.85 * stage[3]
+    assert chart_bottom <= inner + 1 and stage[3] > 0.6 * inner  # the map and the chart in view at once
+    frames = [frame for frame, pairs in enumerate(data.close) if pairs]
+    assert len(frames) > 10
+    for frame in frames[:: max(1, len(frames) // 12)]:
+        set_frame(browser, frame)
+        boxes = browser.execute_script("""
+            return Array.from(document.querySelectorAll('#scene .label')).map(label => {
+                const r = label.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; });""")
+        for a, b in data.close[frame]:
+            (l1, t1, r1, b1), (l2, t2, r2, b2) = boxes[a], boxes[b]
+            assert r1 <= l2 or r2 <= l1 or b1 <= t2 or b2 <= t1, (frame, trajs[a].name, trajs[b].name)
+    for frame in (0, int(np.flatnonzero(np.isfinite(data.ratio))[0]), animation.FRAMES - 1):
+        set_frame(browser, frame)
+        shown = browser.execute_script("return document.getElementById('cursor').getAttribute('visibility')")
+        assert shown == ("visible" if np.isfinite(data.ratio[frame]) else "hidden")
+    assert javascript_errors(browser) == []
+    set_frame(browser, frames[len(frames) // 2])
+    assert_not_blank(browser, tmp_path / "fifty.png")
