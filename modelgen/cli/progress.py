@@ -63,6 +63,12 @@ class SolveConsole:
             self.stream.flush()
             self.shown = now
 
+    def close(self) -> None:
+        """Wipe the progress line, so that whatever is printed next (an error, Ctrl-C) starts a clean line."""
+        with self.lock:
+            self._erase()
+            self.stream.flush()
+
     def solver_log(self, echo: TextIO | None = None) -> IterationStream:
         """The stream to give the solver's log to: it reports each iteration here."""
         return IterationStream(self.iteration, echo)

@@ -100,7 +100,10 @@ def run_command(args: argparse.Namespace) -> int:
     sc = configure(args)
     out = args.out or Path("results") / sc.name
     console = SolveConsole(sys.stdout, args.progress_interval)
-    outcome = solve_scenario(sc, options_from(args, out, console), console.stage)
+    try:
+        outcome = solve_scenario(sc, options_from(args, out, console), console.stage)
+    finally:
+        console.close()
     print(f"results: {outcome.files['results']} (total {outcome.wall_time_s:.2f} s)", flush=True)
     if args.json:
         print(json.dumps(outcome.to_json(), indent=2))

@@ -143,7 +143,7 @@ def test_progress_line_in_place_on_a_terminal(tmp_path):
     assert sum(bool(re.match(r"^\[\d+\] solve ", line)) for line in screen) == len(rounds)
 
 
-def test_a_stage_line_wipes_the_progress_line():
+def test_a_stage_line_and_the_end_wipe_the_progress_line():
     stream = io.StringIO()
     console = SolveConsole(stream, interactive=True)
     console.iteration(Iteration(3, False, 1.5, 2e-3, 4e-2, -1.0, 0.5, 1.0, 1.0))
@@ -152,6 +152,10 @@ def test_a_stage_line_wipes_the_progress_line():
     assert drawn.startswith("  iteration 3  objective 1.50000e+00  inf_pr 2.00e-03  inf_du 4.00e-02  ")
     assert PROGRESS.match(drawn) and wiped == " " * len(drawn)
     assert stream.getvalue().endswith("\r[1] solve    done (0.250 s)\n")
+    console.iteration(Iteration(4, True, 1.5, 2e-3, 4e-2, -1.0, 0.5, 1.0, 1.0))
+    console.close()
+    *_, drawn, wiped, after = stream.getvalue().split("\r")
+    assert drawn.startswith("  iteration 4r  ") and wiped == " " * len(drawn) and after == ""
 
 
 def test_no_output_line_over_200_characters_at_100_vehicles(tmp_path):
