@@ -117,32 +117,67 @@ def _rounded(values: np.ndarray, digits: int = 3) -> list[float | None]:
     return [round(float(v), digits) if np.isfinite(v) else None for v in values]
 
 
+@dataclass(frozen=True)
+class RatioScale:
+    """The charts' scale of the minimum separation ratio: linear from ``low`` (just below the
+    minimum) to ``CHART_LINEAR_UP_TO`` in ``share`` of the height (the range that matters, near 1),
+    logarithmic above, up to the maximum ``high``."""
+
+    low: float
+    high: float
+    share: float
+
+    @classmethod
+    def of(cls, ratio: np.ndarray) -> RatioScale:
+        """The scale for the finite values of ``ratio`` (at least one)."""
+        finite = ratio[np.isfinite(ratio)]
+        high = max(float(finite.max()), CHART_LINEAR_UP_TO)
+        share = CHART_LINEAR_SHARE if high > CHART_LINEAR_UP_TO * 1.01 else 1.0
+        return cls(float(np.floor(min(float(finite.min()), 0.9) * 10) / 10), high, share)
+
+    def fraction(self, ratio: Any) -> np.ndarray:
+        """Where ``ratio`` sits, from 0 (``low``) to 1 (``high``); below ``low`` it stays at 0."""
+        split, r = CHART_LINEAR_UP_TO, np.maximum(np.asarray(ratio, dtype=float), self.low)
+        above = np.log(np.maximum(r, split) / split) / np.log(max(self.high / split, 1 + 1e-12))
+        return np.where(r <= split, (r - self.low) / (split - self.low) * self.share, self.share + above * (1 - self.share))
+
+    def ratio_at(self, fraction: Any) -> np.ndarray:
+        """The inverse of :meth:`fraction`."""
+        split, f = CHART_LINEAR_UP_TO, np.asarray(fraction, dtype=float)
+        above = split * (self.high / split) ** ((f - self.share) / max(1 - self.share, 1e-12))
+        return np.where(f <= self.share, self.low + f / self.share * (split - self.low), above)
+
+    def ticks(self, height: float, gap: float) -> list[float]:
+        """Tick ratios for a chart ``height`` high, at least ``gap`` apart: 1, the change of scale and
+        the minimum first, then steps of the linear part and powers of 2 above it."""
+        split = CHART_LINEAR_UP_TO
+        step = 0.25 if split - self.low <= 1.25 else 0.5
+        linear = np.arange(np.ceil(self.low / step) * step, split + 1e-9, step)
+        logarithmic = [2.0 ** k for k in range(2, 64) if 2.0 ** k <= self.high] if self.share < 1 else []
+        kept: list[float] = []
+        for r in (1.0, split, self.low, *linear, *logarithmic):
+            if all(abs(self.fraction(r) - self.fraction(other)) * height >= gap for other in kept):
+                kept.append(float(r))
+        return kept
+
+
 def _chart(data: Frames, checks: dict[str, Any] | None) -> dict[str, Any] | None:
-    """The minimum-ratio chart in its own coordinates: the curve as an SVG path over the frames from the
-    first to the last where two vehicles or more exist, the ratio-1 line, ticks, and the checks'
-    minimum (dense grid, polished) as a point. The ratio's scale is linear from just below its
-    minimum to ``CHART_LINEAR_UP_TO`` (the range that matters, near 1) and logarithmic above, up to
-    its maximum."""
+    """The minimum-ratio chart in its own coordinates, on a :class:`RatioScale`: the curve as an SVG
+    path over the frames from the first to the last where two vehicles or more exist, the ratio-1
+    line, ticks, and the checks' minimum (dense grid, polished) as a point."""
     finite = np.isfinite(data.ratio)
     if not finite.any():
         return None
     present = np.flatnonzero(finite)
     t0, t1 = data.times[present[0]], data.times[present[-1]]
-    low = np.floor(min(float(data.ratio[finite].min()), 0.9) * 10) / 10
-    split = CHART_LINEAR_UP_TO
-    high = max(float(data.ratio[finite].max()), split)
-    share = CHART_LINEAR_SHARE if high > split * 1.01 else 1.0
+    scale = RatioScale.of(data.ratio)
     bottom = CHART_HEIGHT - 20
 
     def x_of(t: float) -> float:
         return CHART_PAD + (t - t0) / max(t1 - t0, 1e-12) * (CHART_WIDTH - 2 * CHART_PAD)
 
     def y_of(r: float) -> float:
-        if r <= split:
-            fraction = (max(r, low) - low) / (split - low) * share
-        else:
-            fraction = share + float(np.log(r / split) / np.log(high / split)) * (1 - share)
-        return round(bottom - fraction * (bottom - CHART_TOP), 1)
+        return round(bottom - float(scale.fraction(r)) * (bottom - CHART_TOP), 1)
 
     commands, pen_down = [], False
     for t, r, ok in zip(data.times, data.ratio, finite):
@@ -155,18 +190,13 @@ def _chart(data: Frames, checks: dict[str, Any] | None) -> dict[str, Any] | None
         if entry["time_of_min_poly"] is not None:
             minimum = {"x": x_of(entry["time_of_min_poly"]), "y": y_of(entry["poly"]), "pair": pair,
                        "ratio": entry["poly"], "time": entry["time_of_min_poly"]}
-    step = 0.25 if split - low <= 1.25 else 0.5
-    linear = np.arange(np.ceil(low / step) * step, split + 1e-9, step)
-    logarithmic = [2.0 ** k for k in range(2, 64) if 2.0 ** k <= high] if share < 1 else []
-    ticks: list[dict[str, Any]] = []
-    for r in (1.0, split, low, *linear, *logarithmic):  # by priority: a tick too near one kept is left out
-        if all(abs(y_of(r) - tick["y"]) >= CHART_TICK_GAP for tick in ticks):
-            ticks.append({"y": y_of(r), "label": f"{r:g}"})
-    return {"path": " ".join(commands), "one": y_of(1.0), "split": y_of(split) if share < 1 else None,
+    ticks = [{"y": y_of(r), "label": f"{r:g}"} for r in scale.ticks(bottom - CHART_TOP, CHART_TICK_GAP)]
+    split = scale.share < 1
+    return {"path": " ".join(commands), "one": y_of(1.0), "split": y_of(CHART_LINEAR_UP_TO) if split else None,
             "ticks": ticks, "minimum": minimum, "left": CHART_PAD, "right": CHART_WIDTH - CHART_PAD,
             "bottom": bottom, "top": CHART_TOP, "t0": float(t0), "t1": float(t1), "cursor": x_of(t0),
             "start": f"{t0:.1f}", "end": f"{t1:.1f}", "width": CHART_WIDTH, "height": CHART_HEIGHT,
-            "linear_up_to": f"{split:g}"}
+            "linear_up_to": f"{CHART_LINEAR_UP_TO:g}"}
 
 
 def _units_per_px(view: tuple[float, float, float, float]) -> float:
@@ -281,10 +311,15 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
     if has_chart:
         chart = fig.add_axes((0.09, 0.07, 0.88, 0.18))
         ratio = np.where(np.isfinite(data.ratio), data.ratio, np.nan)
+        scale = RatioScale.of(data.ratio)
+        chart.set_yscale("function", functions=(scale.fraction, scale.ratio_at))
         chart.plot(data.times, ratio, color="k", lw=1)
         chart.axhline(1.0, color=TOO_CLOSE, ls="--", lw=0.8)
-        chart.set_ylim(0, float(np.clip(np.nanmax(ratio), 1.5, 4.0)))
-        chart.set_xlim(data.times[0], data.times[-1])
+        chart.set_ylim(scale.low, scale.high)
+        chart.set_yticks(scale.ticks(0.18 * 600, 9.0), [f"{r:g}" for r in scale.ticks(0.18 * 600, 9.0)])
+        chart.minorticks_off()
+        present = data.times[np.isfinite(data.ratio)]
+        chart.set_xlim(present[0], present[-1])
         chart.set_xlabel("t (s)", fontsize=8)
         chart.set_ylabel("min ratio", fontsize=8)
         chart.tick_params(labelsize=7)
