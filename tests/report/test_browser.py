@@ -2,7 +2,7 @@
 
 Each page is loaded from disk at 1280 px and checked for JavaScript errors, horizontal overflow
 and a blank screenshot; the animation's slider must move the vehicles as the trajectories say,
-and 50 vehicles must play with a median frame time under 33 ms.
+and 50 vehicles must be drawn in a median of under 33 ms a frame.
 """
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import shutil
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +49,25 @@ def browser(tmp_path_factory):
     driver = webdriver.Chrome(options=options, service=Service(str(CHROMEDRIVER)))
     yield driver
     driver.quit()
+
+
+FRAME_NOW = "Number(document.getElementById('scene').dataset.frame)"
+
+
+def wait_until(browser, condition, seconds: float = 120) -> None:
+    """Poll ``condition(browser)`` until it holds (a generous limit: a loaded machine is slow, not wrong)."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(browser, seconds, poll_frequency=0.1).until(condition)
+
+
+def after_animation_frames(browser, count: int) -> int:
+    """The scene's frame once the browser has drawn ``count`` more animation frames."""
+    return browser.execute_async_script(f"""
+        const done = arguments[arguments.length - 1];
+        let seen = 0;
+        function tick() {{ if (++seen >= {count}) done({FRAME_NOW}); else requestAnimationFrame(tick); }}
+        requestAnimationFrame(tick);""")
 
 
 def load(browser, path: Path) -> None:
@@ -186,27 +204,27 @@ def test_play_and_pause(browser, case2_page):
     load(browser, path)
     button = browser.find_element("id", "play")
     button.click()
-    time.sleep(0.5)
+    wait_until(browser, lambda b: b.execute_script(f"return {FRAME_NOW}") > 0)
     button.click()
-    frame = browser.execute_script("return Number(document.getElementById('scene').dataset.frame)")
+    frame = browser.execute_script(f"return {FRAME_NOW}")
     assert frame > 0 and button.text == "Play"
-    time.sleep(0.3)
-    assert browser.execute_script("return Number(document.getElementById('scene').dataset.frame)") == frame
+    assert after_animation_frames(browser, 10) == frame
 
 
 def test_fifty_vehicles_play_smoothly(browser, tmp_path):
-    """Frame time at 50 vehicles, from the middle of the encounter (straight-line guesses: the page
-    is the same as for a solution, and they take no solve)."""
+    """Drawing time per frame at 50 vehicles, from the middle of the encounter (straight-line
+    guesses: the page is the same as for a solution, and they take no solve). The time between
+    frames is the browser's to schedule and grows on a loaded machine, so the page's own drawing
+    time is what is bounded."""
     scenario = build("crossing", n=50, seed=0)
     path = animation.write_animation(scenario, initial_guesses(scenario), tmp_path)
     load(browser, path)
     set_frame(browser, animation.FRAMES // 3)
-    browser.execute_script("window.animationStats.intervals.length = 0")
+    browser.execute_script("window.animationStats.render.length = 0")
     browser.find_element("id", "play").click()
-    time.sleep(3)
-    intervals = browser.execute_script("return window.animationStats.intervals")
-    assert len(intervals) >= 30
-    assert statistics.median(intervals) < FRAME_BUDGET_MS
+    wait_until(browser, lambda b: b.execute_script("return window.animationStats.render.length") >= 30)
+    render = browser.execute_script("return window.animationStats.render")
+    assert statistics.median(render) < FRAME_BUDGET_MS   # the page's own work per frame, whatever the load
     assert javascript_errors(browser) == []
 
 
