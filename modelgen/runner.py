@@ -308,7 +308,7 @@ def run_solver(nl_path: str | os.PathLike, solver: str | os.PathLike | None = No
         command.append(f"--die-with-parent={os.getpid()}")
     start = time.perf_counter()
     returncode, lines, timed_out = _run_streaming(command, folder, timeout, log, stop_grace,
-                                                  None if bundled else _die_with_parent)
+                                                  None if bundled else _prepare_child)
     wall = time.perf_counter() - start
     text = "\n".join(lines) + ("\n" if lines else "")
     iterations, seconds = parse_log(text)
@@ -385,10 +385,15 @@ _PR_SET_PDEATHSIG = 1
 _LIBC = ctypes.CDLL(None, use_errno=True)
 
 
-def _die_with_parent() -> None:
-    """In the child, before exec: the kernel sends SIGKILL when the process that started it dies (Linux)."""
+def _prepare_child() -> None:
+    """In the child, before exec: the kernel sends SIGKILL when the process that started it dies (Linux),
+    and SIGINT and SIGTERM act by default, so that a stop reaches a solver whose parent ignores or
+    blocks them (started under ``nohup ... &``, or in a sweep's worker). The bundled driver does
+    both itself (``--die-with-parent``), so it keeps the faster start without this hook."""
     with contextlib.suppress(AttributeError, OSError):
         _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
 def _pump(fd: int, lines: list[str], log: TextIO | None) -> None:

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <pthread.h>
 #include <sys/prctl.h>
 #include <unistd.h>
 
@@ -233,7 +234,9 @@ bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions
     std::fprintf(stderr, "ipopt: error in the options (file %s or arguments)\n", optfile.c_str());
     return false;
   }
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new NlTNLP(P, ev, sign, stop, last, st, res);
+  Ipopt::SmartPtr<NlTNLP> nl_tnlp = new NlTNLP(P, ev, sign, stop, last, st, res);
+  nl_tnlp->halt_on_evaluation_error(opt.halt_on_error);
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = GetRawPtr(nl_tnlp);
   try {
     rs = app->OptimizeTNLP(tnlp);
   } catch (std::exception& e) {
@@ -257,6 +260,13 @@ void usage() {
 
 int main(int argc, char** argv) {
   const double t_start = steady_seconds();   // max_wall_time counts from the start of the process
+  // A stop reaches the driver even when the process that started it blocks SIGINT and SIGTERM (a
+  // sweep's worker holds Ctrl-C off); the watchdog's handlers replace an inherited SIG_IGN.
+  sigset_t stops;
+  sigemptyset(&stops);
+  sigaddset(&stops, SIGINT);
+  sigaddset(&stops, SIGTERM);
+  pthread_sigmask(SIG_UNBLOCK, &stops, nullptr);
   std::string stub, solpath;
   bool ampl = false, eval_only = false;
   std::string stats_path;

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstdio>
+#include <sstream>
 
 namespace nlsolve {
 
@@ -125,6 +126,15 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       }
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
+    } else if (k == "maxit") {
+      opt.ipopt.push_back({"max_iter", v});
+    } else if (k == "halt_on_ampl_error") {
+      // ASL's reading in Ipopt's own driver: yes or no
+      if (v != "yes" && v != "no") {
+        err = "halt_on_ampl_error must be yes or no, got '" + v + "'";
+        return false;
+      }
+      opt.halt_on_error = v == "yes";
     } else {
       opt.ipopt.push_back({k, v});
     }
@@ -140,6 +150,8 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
       {"max_wall_time", "wall-clock limit in seconds from the start of the process, in every phase"},
       {"objno", "objective to use, 1-based; 0 = none (feasibility)"},
       {"outlev", "synonym of print_level"},
+      {"maxit", "synonym of max_iter"},
+      {"halt_on_ampl_error", "yes: an evaluation error ends the run with a message (exit 1, no .sol)"},
       {"linear_solver", "Ipopt's linear_solver, plus ldlt: the driver's sparse LDL^T"},
       {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
       {"ldlt_kernel", "numeric kernel of ldlt: auto, simplicial or supernodal"},
@@ -151,6 +163,36 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
   }
 }
 
+namespace {
+// "valid values: a, b, c" or "valid range: ...", for the one-line report of a value out of range.
+std::string valid_settings(const Ipopt::RegisteredOption& ro, bool with_ldlt) {
+  std::ostringstream os;
+  if (ro.Type() == Ipopt::OT_String) {
+    os << "valid values:";
+    const char* sep = " ";
+    for (const auto& e : ro.GetValidStrings()) {
+      if (e.value_ == "*") continue;
+      os << sep << e.value_;
+      sep = ", ";
+    }
+    if (with_ldlt) os << sep << "ldlt (the driver's sparse LDL^T)";
+    return os.str();
+  }
+  const bool number = ro.Type() == Ipopt::OT_Number;
+  os << "valid range: ";
+  if (ro.HasLower()) {
+    if (number) os << ro.LowerNumber() << (ro.LowerStrict() ? " < " : " <= ");
+    else os << ro.LowerInteger() << " <= ";
+  }
+  os << "value";
+  if (ro.HasUpper()) {
+    if (number) os << (ro.UpperStrict() ? " < " : " <= ") << ro.UpperNumber();
+    else os << " <= " << ro.UpperInteger();
+  }
+  return os.str();
+}
+}  // namespace
+
 bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt, std::string& err) {
   using namespace Ipopt;
   SmartPtr<RegisteredOptions> reg = app.RegOptions();
@@ -161,26 +203,29 @@ bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt,
       err = "unknown option '" + kv.first + "'";
       return false;
     }
-    bool ok = false;
+    // the range is checked here, before Ipopt would print its documentation of the option
+    bool ok = false, in_range = true;
     switch (ro->Type()) {
       case OT_Number: {
         double d;
-        ok = to_double(kv.second, d) && ol->SetNumericValue(kv.first, d);
+        ok = to_double(kv.second, d) && (in_range = ro->IsValidNumberSetting(d)) && ol->SetNumericValue(kv.first, d);
         break;
       }
       case OT_Integer: {
         long w;
-        ok = to_int(kv.second, w) && ol->SetIntegerValue(kv.first, static_cast<Index>(w));
+        ok = to_int(kv.second, w) && (in_range = ro->IsValidIntegerSetting(static_cast<Index>(w))) &&
+             ol->SetIntegerValue(kv.first, static_cast<Index>(w));
         break;
       }
       case OT_String:
-        ok = ol->SetStringValue(kv.first, kv.second);
+        ok = (in_range = ro->IsValidStringSetting(kv.second)) && ol->SetStringValue(kv.first, kv.second);
         break;
       default:
         ok = false;
     }
     if (!ok) {
       err = "invalid value '" + kv.second + "' for option '" + kv.first + "'";
+      if (!in_range) err += "; " + valid_settings(*ro, kv.first == "linear_solver");
       return false;
     }
   }

@@ -20,6 +20,7 @@ struct DriverOptions {
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
   SparseLDLT::Kernel ldlt_kernel = SparseLDLT::Kernel::automatic;   // ldlt_kernel=auto|simplicial|supernodal
+  bool halt_on_error = false;   // halt_on_ampl_error=yes: an evaluation error ends the run (exit 1, no .sol)
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
 
@@ -34,7 +35,8 @@ std::string unquote(const std::string& v);
 // Prints every keyword the driver takes, one per line (name, then what it does), as ASL's -= does.
 void list_options(Ipopt::IpoptApplication& app, std::FILE* out);
 
-// Sets the Ipopt options on app; returns false with err naming the offending option.
+// Sets the Ipopt options on app; returns false with err naming the offending option and, for a
+// value out of its range, the valid ones (one line: Ipopt's own report is its whole documentation).
 bool apply_ipopt_options(Ipopt::IpoptApplication& app, const DriverOptions& opt, std::string& err);
 
 }  // namespace nlsolve

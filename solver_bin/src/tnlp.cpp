@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 namespace nlsolve {
 
@@ -35,6 +37,25 @@ NlTNLP::NlTNLP(const Problem& p, Evaluator& ev, double sign, StopState& stop, La
 bool NlTNLP::must_stop(double delay) {
   if (!stop_.requested() || stop_.seconds_since_request() < delay) return false;
   res_.stopped = stop_.reason();
+  return true;
+}
+
+bool NlTNLP::evaluation_error(const char* what, Index index, double value) {
+  // the watchdog may own the .sol already: then it ends the process, with the last point
+  if (!halt_on_error_ || !stop_.claim_sol()) return false;
+  std::fflush(stdout);
+  char shown[32];
+  if (std::isnan(value)) std::snprintf(shown, sizeof shown, "nan");
+  else std::snprintf(shown, sizeof shown, "%g", value);
+  if (index >= 0) std::fprintf(stderr, "\nipopt: can't evaluate %s %d: %s (halt_on_ampl_error=yes)\n", what, index, shown);
+  else std::fprintf(stderr, "\nipopt: can't evaluate %s: %s (halt_on_ampl_error=yes)\n", what, shown);
+  std::fflush(stderr);
+  std::_Exit(1);
+}
+
+bool NlTNLP::all_finite(const char* what, Index count, const Number* values) {
+  for (Index i = 0; i < count; ++i)
+    if (!std::isfinite(values[i])) return evaluation_error(what, i, values[i]);
   return true;
 }
 
@@ -116,7 +137,7 @@ bool NlTNLP::eval_f(Index, const Number* x, bool new_x, Number& obj_value) {
   if (must_stop(kEvalRefusalDelay)) return false;   // ends a long line search too
   point(x, new_x);
   obj_value = sign_ * ev_.obj_value();
-  return std::isfinite(obj_value);
+  return std::isfinite(obj_value) || evaluation_error("the objective", -1, sign_ * obj_value);
 }
 
 bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
@@ -125,7 +146,7 @@ bool NlTNLP::eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) {
   ev_.obj_grad(grad_f);
   if (sign_ < 0)
     for (Index j = 0; j < n; ++j) grad_f[j] = -grad_f[j];
-  return true;
+  return !halt_on_error_ || all_finite("the objective's gradient, entry", n, grad_f);
 }
 
 bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index m, Number* g) {
@@ -133,9 +154,7 @@ bool NlTNLP::eval_g(Index, const Number* x, bool new_x, Index m, Number* g) {
   if (must_stop(kEvalRefusalDelay)) return false;
   point(x, new_x);
   ev_.con_values(g);
-  for (Index i = 0; i < m; ++i)   // a domain error (log of a negative, ...) is an evaluation error
-    if (!std::isfinite(g[i])) return false;
-  return true;
+  return all_finite("constraint", m, g);   // a domain error (log of a negative, ...) is an evaluation error
 }
 
 bool NlTNLP::eval_jac_g(Index, const Number* x, bool new_x, Index, Index nele_jac, Index* iRow,
@@ -152,7 +171,7 @@ bool NlTNLP::eval_jac_g(Index, const Number* x, bool new_x, Index, Index nele_ja
   Timer t(st_.t_jac, st_.n_jac);
   point(x, new_x);
   ev_.jac_values(values);
-  return true;
+  return !halt_on_error_ || all_finite("the Jacobian, entry", nele_jac, values);
 }
 
 bool NlTNLP::eval_h(Index, const Number* x, bool new_x, Number obj_factor, Index,

@@ -39,6 +39,8 @@ class NlTNLP : public Ipopt::TNLP {
   // go on once `stop` is requested, and record every point they see in `last`.
   NlTNLP(const Problem& p, Evaluator& ev, double sign, StopState& stop, LastPoint& last,
          EvalStats& st, SolveResult& res);
+  // halt_on_ampl_error=yes: an evaluation error ends the process at once (see evaluation_error).
+  void halt_on_evaluation_error(bool halt) { halt_on_error_ = halt; }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g,
                     Ipopt::Index& nnz_h_lag, IndexStyleEnum& index_style) override;
@@ -77,6 +79,10 @@ class NlTNLP : public Ipopt::TNLP {
   void point(const Ipopt::Number* x, bool new_x);
   bool must_stop(double delay);   // a stop was requested `delay` seconds ago (recorded in res_.stopped)
   void initial_bound_multipliers(Ipopt::Number* z_L, Ipopt::Number* z_U) const;
+  // A value that is not finite: false for Ipopt to cut the step, or, with halt_on_error_, the
+  // message and exit status 1 without a .sol that ASL gives in Ipopt's own driver.
+  bool evaluation_error(const char* what, Ipopt::Index index, double value);
+  bool all_finite(const char* what, Ipopt::Index count, const Ipopt::Number* values);
   const Problem& p_;
   Evaluator& ev_;
   double sign_;
@@ -85,6 +91,7 @@ class NlTNLP : public Ipopt::TNLP {
   EvalStats& st_;
   SolveResult& res_;
   bool have_x_ = false;
+  bool halt_on_error_ = false;
   std::vector<double> duals_;   // eval_h's multipliers in AMPL's sign, for last_
 };
 

@@ -5,9 +5,13 @@ import errno
 import io
 import json
 import os
+import re
+import signal
+import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +20,7 @@ import pytest
 import modelgen as mg
 from modelgen import runner, solvers
 from modelgen.cli import run as run_cli
+from modelgen.sol import read_sol
 from modelgen.errors import (ModelgenError, RunDirError, SolFormatError, SolMismatchError, SolverFailedError,
                              SolverNotFoundError, SolverTimeoutError)
 from modelgen.solvers import (Status, find_solver, option_args, parse_log, parse_options, read_run_sol,
@@ -128,29 +133,111 @@ def test_truncated_sol_names_the_file_and_line(tmp_path, nl_file):
     assert str(info.value).startswith(f"{tmp_path / 'prob.sol'}: line ") and "truncated" in str(info.value)
 
 
+def limit_past_the_start(tmp_path: Path, nl_file: Path) -> float:
+    """A time limit that a fake solver's start cannot use up on this machine now: three times the
+    measured run of one that only prints and writes its .sol, and at least a second."""
+    quick = fake_solver(tmp_path, f"print('up', flush=True)\nopen(stub + '.sol', 'w').write({sol_text()!r})\n", "quick")
+    return max(1.0, 3 * run_solver(nl_file, quick).wall_s)
+
+
 def test_hanging_solver_is_stopped_at_the_limit(tmp_path, nl_file):
+    """The limit's SIGINT stops it (Python's KeyboardInterrupt ends it by SIGINT), not the SIGTERM
+    after the grace: also when the tests run under ``nohup ... &``, which hands SIGINT on ignored."""
+    limit = limit_past_the_start(tmp_path, nl_file)
     solver = fake_solver(tmp_path, """
         print("thinking...", flush=True)
         time.sleep(600)
     """)
     start = time.perf_counter()
     with pytest.raises(SolverTimeoutError) as info:
-        run_solver(nl_file, solver, timeout=1.0)
-    elapsed = time.perf_counter() - start
-    assert 1.0 <= elapsed < 1.0 + solvers.STOP_GRACE_S
-    assert "time limit of 1 s" in str(info.value) and "thinking..." in str(info.value)
+        run_solver(nl_file, solver, timeout=limit)
+    assert time.perf_counter() - start >= limit
+    assert info.value.run.returncode == -signal.SIGINT
+    assert f"time limit of {limit:g} s" in str(info.value) and "thinking..." in str(info.value)
 
 
 def test_solver_ignoring_sigint_and_sigterm_is_killed(tmp_path, nl_file):
+    limit = limit_past_the_start(tmp_path, nl_file)
     solver = fake_solver(tmp_path, """
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        print("deaf", flush=True)
         time.sleep(600)
     """)
-    start = time.perf_counter()
-    with pytest.raises(SolverTimeoutError):
-        run_solver(nl_file, solver, timeout=0.5, stop_grace=1.0)
-    assert time.perf_counter() - start < 0.5 + 1.0 + 1.0 + 2.0
+    with pytest.raises(SolverTimeoutError) as info:
+        run_solver(nl_file, solver, timeout=limit, stop_grace=1.0)
+    assert info.value.run.returncode == -signal.SIGKILL and "deaf" in info.value.run.log
+
+
+# A parent that turns SIGTERM into an exception, so that run_solver stops its solver on the way out.
+PARENT = """
+import signal, sys
+from modelgen.runner import run_solver
+
+def leave(*_):
+    raise SystemExit(143)
+
+signal.signal(signal.SIGTERM, leave)
+run_solver(sys.argv[1], sys.argv[2], sys.argv[3:], log=sys.stdout)
+"""
+
+
+def parent_with_sigint(disposition: str) -> Callable[[], None]:
+    """Before the parent's exec: SIGINT ignored (as ``nohup ... &`` or ``&`` in a script hands it on) or blocked."""
+    def prepare() -> None:
+        if disposition == "ignored":
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        else:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    return prepare
+
+
+def stop_parent_after(nl: Path, solver: Path, options: list[str], disposition: str, ready: str) -> str:
+    """Run PARENT with SIGINT ``disposition``, SIGTERM it once its solver printed a line matching ``ready``; its output."""
+    parent = subprocess.Popen([sys.executable, "-c", PARENT, str(nl), str(solver), *options], cwd=REPO,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=parent_with_sigint(disposition))
+    seen = []
+    try:
+        for line in parent.stdout:
+            seen.append(line)
+            if re.search(ready, line):
+                break
+        parent.send_signal(signal.SIGTERM)
+        out, err = parent.communicate(timeout=120)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+    assert parent.returncode == 143 and "Traceback" not in err, err
+    return "".join(seen) + out
+
+
+@pytest.mark.parametrize("disposition", ["ignored", "blocked"])
+def test_a_solver_is_stopped_gently_when_its_parent_ignores_or_blocks_sigint(tmp_path, nl_file, disposition):
+    """The solver gets SIGINT's default action back, so its own handler writes the .sol; inherited,
+    the SIGINT would do nothing and the SIGTERM after the grace would leave no .sol."""
+    solver = fake_solver(tmp_path, f"""
+        print("ready", flush=True)
+        try:
+            time.sleep(600)
+        except KeyboardInterrupt:
+            open(stub + ".sol", "w").write({sol_text(code=403, message="fake: stopped by SIGINT")!r})
+    """)
+    stop_parent_after(nl_file, solver, [], disposition, "^ready")
+    assert (tmp_path / "prob.sol").read_text().startswith("fake: stopped by SIGINT")
+
+
+@pytest.mark.skipif(not runner.BUNDLED_SOLVER.exists(), reason="solver_bin/bin/ipopt not built (bash setup.sh)")
+@pytest.mark.parametrize("disposition", ["ignored", "blocked"])
+def test_the_bundled_driver_is_stopped_by_sigint_when_its_parent_ignores_or_blocks_it(tmp_path, disposition):
+    nl = tmp_path / "hs071.nl"
+    nl.write_bytes((REPO / "tests" / "solver_bin" / "fixtures" / "hs071.nl").read_bytes())
+    never_ending = ["sb=yes", "max_iter=100000000", "mu_strategy=monotone", "mu_init=1e4",
+                    "mu_linear_decrease_factor=0.9999", "mu_superlinear_decrease_power=1.0001",
+                    "mu_allow_fast_monotone_decrease=no"]
+    stop_parent_after(nl, runner.BUNDLED_SOLVER, never_ending, disposition, r"^\s*\d+\s+[-+]?\d\.\d+e[-+]\d+")
+    sol = read_sol(tmp_path / "hs071.sol")
+    assert sol.solve_result_num == 403 and "Stopped by the user (SIGINT)" in sol.message
 
 
 def test_solver_that_writes_its_sol_when_interrupted_keeps_its_answer(tmp_path, nl_file):
