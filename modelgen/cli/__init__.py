@@ -24,9 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one sub-command; user errors print ``modelgen: <message>`` and exit 2."""
-    args = build_parser().parse_args(argv)
+    """Run one sub-command; user errors print ``modelgen: <message>`` and exit 2, Ctrl-C one line and 130."""
     try:
+        with ctrl_c_after_imports():
+            parser = build_parser()
+        args = parser.parse_args(argv)
         with _sigterm_as_exit():
             return int(args.func(args) or 0)
     except ModelgenError as error:
@@ -34,6 +36,27 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        print("\nmodelgen: interrupted", file=sys.stderr)
+        return 130
+
+
+@contextlib.contextmanager
+def ctrl_c_after_imports() -> Iterator[None]:
+    """A Ctrl-C while modules load is held until they have, then raised: inside the import of an
+    extension module it would come out as that module's ImportError (numpy's), with a traceback."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    pressed: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, _frame: pressed.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if pressed:
+        raise KeyboardInterrupt
 
 
 @contextlib.contextmanager

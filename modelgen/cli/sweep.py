@@ -33,18 +33,24 @@ def register(subparsers: Any) -> None:
     p.add_argument("--stop-grace", type=float, default=STOP_GRACE_S,
                    help=f"seconds a stopped solver gets to write its .sol (default {STOP_GRACE_S:g})")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--dashboard", action="store_true",
+                   help="serve the local cluster's Dask dashboard (on 127.0.0.1; off by default)")
     p.set_defaults(func=run_command)
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Run the sweep and print its summary; exit 0 when every case was solved, 1 otherwise, 130 on Ctrl-C."""
-    from modelgen.sweep import JOURNAL, SOLVED, run_sweep
+    from modelgen.cli import ctrl_c_after_imports
+
+    with ctrl_c_after_imports():
+        from modelgen.sweep import JOURNAL, SOLVED, run_sweep
 
     try:
         summary = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
                             timeout=args.timeout, retries=args.retries, keep_files=args.keep_files,
                             progress=not args.no_progress, solver=args.solver,
-                            solver_options=solvers.parse_options(args.option), stop_grace=args.stop_grace)
+                            solver_options=solvers.parse_options(args.option), stop_grace=args.stop_grace,
+                            dashboard=args.dashboard)
     except KeyboardInterrupt:
         print(f"\nmodelgen: interrupted; the cases done are in {args.out / JOURNAL}, run again to resume",
               file=sys.stderr)

@@ -11,7 +11,9 @@ import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Iterator, Mapping
@@ -132,7 +134,8 @@ class Journal:
 # ---------------------------------------------------------------------------------------------- cluster
 
 @contextlib.contextmanager
-def connect(workers: int | None = None, scheduler: str | None = None, retries: int = 2) -> Iterator[Any]:
+def connect(workers: int | None = None, scheduler: str | None = None, retries: int = 2,
+            dashboard: bool = False) -> Iterator[Any]:
     """A Dask client: on the running cluster at ``scheduler``, else on a new LocalCluster.
 
     The LocalCluster has ``workers`` processes (default: the cores) of one thread and one BLAS
@@ -140,7 +143,8 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
     dead worker ``retries`` times (``distributed.scheduler.allowed-failures``). A case is one call
     of about a second, so the cluster's own upkeep is slowed to match (``QUIET``): workers do not
     sample their stacks, and the event-loop tick and memory and system monitors run once a second
-    or less, which took a tenth of a second of CPU per case from the solves.
+    or less, which took a tenth of a second of CPU per case from the solves. Everything it opens
+    listens on 127.0.0.1 only; its dashboard is there with ``dashboard``, and off otherwise.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -153,11 +157,45 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
         with client:
             yield client
         return
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries, **QUIET}):
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR, env=BLAS_ENV)
-    with cluster, Client(cluster) as client:
-        yield client
+    with contextlib.ExitStack() as stack:
+        with _ctrl_c_held(), dask.config.set({"distributed.scheduler.allowed-failures": retries, **QUIET}):
+            # the scheduler serves HTTP (health, metrics) even without its dashboard: on a free port of 127.0.0.1
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": dashboard}, silence_logs=logging.ERROR,
+                env=BLAS_ENV))
+        client = stack.enter_context(Client(cluster))
+        if dashboard:
+            print(f"modelgen: the sweep's dashboard is at {client.dashboard_link}", file=sys.stderr)
+        try:
+            yield client
+        except KeyboardInterrupt:
+            # the cluster is closed in the middle of its work: what its parts say of that is no news
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            raise
+
+
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """SIGINT blocked while a LocalCluster starts, so that a Ctrl-C then arrives once it can be closed.
+
+    The cluster's threads and its worker processes, started meanwhile, keep SIGINT blocked: a
+    Ctrl-C in the terminal reaches the sweep alone, which shuts them down, instead of tracebacks from
+    workers caught in their imports. (Solvers unblock it again: see ``runner._prepare_child``.)
+    Multiprocessing's resource tracker is started first: starting it unblocks SIGINT in its thread.
+    Python runs signal handlers in the main thread only; in another thread the cluster starts as before.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class _Runner:
@@ -292,15 +330,15 @@ def run_sweep(spec: str | os.PathLike, out_dir: str | os.PathLike, workers: int 
               scheduler: str | None = None, timeout: float | None = None, retries: int = 2,
               keep_files: bool = False, progress: bool = True, solver: str | os.PathLike | None = None,
               profile: str | None = None, solver_options: Mapping[str, Any] | None = None,
-              stop_grace: float = STOP_GRACE_S) -> SweepSummary:
+              stop_grace: float = STOP_GRACE_S, dashboard: bool = False) -> SweepSummary:
     """Solve every case of ``spec`` not yet recorded in ``out_dir``, then write ``sweep.json`` and ``report.html``.
 
     ``workers``: processes of a new LocalCluster (default: the cores); ``scheduler``: the address
     of a running cluster instead; ``timeout``: wall seconds per case (the whole pipeline);
     ``retries``: attempts after a failure or a dead worker; ``keep_files``: plots and a commented
     ``.nl`` per case; ``progress``: a progress line on stderr; ``solver``, ``profile``,
-    ``solver_options``, ``stop_grace``: as in :class:`SolveOptions`. Ctrl-C stops the cases left
-    and keeps those done; the next run resumes.
+    ``solver_options``, ``stop_grace``: as in :class:`SolveOptions`; ``dashboard``: the LocalCluster's
+    Dask dashboard, on 127.0.0.1. Ctrl-C stops the cases left and keeps those done; the next run resumes.
     """
     cases = load_cases(spec)
     out = Path(out_dir).expanduser().resolve()
@@ -315,7 +353,7 @@ def run_sweep(spec: str | os.PathLike, out_dir: str | os.PathLike, workers: int 
                 journal.add(case_record(case, {"status": "error", "message": case.error}))
         todo = [case for case in cases if case.identity not in journal.records]
         if todo:
-            with connect(workers, scheduler, retries) as client:
+            with connect(workers, scheduler, retries, dashboard) as client:
                 run["workers"] = len(client.scheduler_info()["workers"])
                 known = [journal.records[c.identity] for c in cases if c.identity in journal.records]
                 runner = _Runner(client, journal, settings, retries, sys.stderr if progress else None,

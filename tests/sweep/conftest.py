@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import psutil
@@ -37,6 +39,35 @@ def slow_solver(folder: Path, seconds: float) -> Path:
                                    f"[{str(BUNDLED_SOLVER)!r}] + sys.argv[1:])\n", "slow")
 
 
+def first_solves_others_wait(folder: Path) -> Path:
+    """The bundled driver for the first case that starts; every other one waits, writing nothing,
+    until ``folder/release`` exists (a solver left running when its sweep ends would stay)."""
+    return stand_in_solver(folder, f"""
+        try:
+            os.close(os.open({str(folder / 'first')!r}, os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            while not os.path.exists({str(folder / 'release')!r}):
+                time.sleep(0.05)
+        os.execv({str(BUNDLED_SOLVER)!r}, [{str(BUNDLED_SOLVER)!r}] + sys.argv[1:])
+    """, "waiting")
+
+
+def sigint_default() -> None:
+    """Before a sweep's exec: SIGINT's default action, which ``nohup ... &`` hands on as ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def wait_for(condition, seconds: float, what: str):
+    """``condition()`` once it is true, polled; the deadline only ends a test that would otherwise hang."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        found = condition()
+        if found:
+            return found
+        time.sleep(0.05)
+    pytest.fail(f"timed out after {seconds:g} s waiting for {what}")
+
+
 def solver_pids(folder: Path) -> list[int]:
     return [int(p.name) for p in (folder / "pids").iterdir()] if (folder / "pids").exists() else []
 
@@ -63,6 +94,6 @@ def cluster():
     """A LocalCluster of two workers, shared by the tests that pass its address as ``scheduler``."""
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
                       silence_logs=40) as local:
         yield local

@@ -36,13 +36,15 @@ def processes(tmp_path):
     address_file = tmp_path / "scheduler.json"
     common = {"cwd": REPO, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     started = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                                 "--port", "0", "--dashboard-address", ":0", "--scheduler-file", str(address_file)],
+                                 "--port", "0", "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+                                 "--scheduler-file", str(address_file)],
                                 **common)]
     try:
         _wait_for(lambda: address_file.exists() and address_file.stat().st_size, 60, "the scheduler")
         address = json.loads(address_file.read_text())["address"]
         started += [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                      "--host", "127.0.0.1", "--no-dashboard"], **common) for _ in range(2)]
+                                      "--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"],
+                                     **common) for _ in range(2)]
         from distributed import Client
 
         with Client(address) as client:
