@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..errors import NLFormatError
 from ..nl.listing import listing
 from ..nl.reader import read_nl
 
@@ -16,5 +17,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    sys.stdout.write(listing(read_nl(args.file), args.limit))
+    try:
+        problem = read_nl(args.file)
+    except NLFormatError as error:
+        raise NLFormatError(error.path, error.where, escaped(error.problem)) from None
+    sys.stdout.write(listing(problem, args.limit))
     return 0
+
+
+def escaped(text: str) -> str:
+    """Text with what is not printable ASCII written as escapes (``\\xff``): a damaged file's bytes,
+    quoted in the reader's message, would otherwise reach the terminal as they are."""
+    return "".join(c if " " <= c <= "~" else c.encode("unicode_escape").decode("ascii") for c in text)

@@ -84,6 +84,15 @@ def _fmt(value: Any, digits: int = 3) -> str:
     return str(value)
 
 
+def _signed(value: float | None) -> str:
+    return "–" if value is None else f"{value:+.3f}"
+
+
+# what the default setting's "extra" column is, beside each table that has it
+EXTRA_MEANING = ("the default setting's pipeline time minus the paper setting's; negative where it is faster, "
+                 "as its NLPs hold only the interval pairs that need avoidance")
+
+
 def _times(values: dict[str, float] | None) -> str:
     if not values:
         return "–"
@@ -107,7 +116,7 @@ def default_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
             "passes": _fmt(d["refinement_passes"]), "in_nlp": _fmt(d["pairs_in_nlp"]),
             "certified": _fmt(d["pairs_certified"]), "uncertified": _fmt(d["pairs_uncertified"]),
             "solver": _fmt(d["solver_time_s"]), "pipeline": _fmt(d["pipeline_time_s"]),
-            "extra": _fmt(d["extra_time_s"]), "separation": _fmt(d["min_separation_ratio"]),
+            "extra": _signed(d["extra_time_s"]), "separation": _fmt(d["min_separation_ratio"]),
             "separation_poly": _fmt(d["min_separation_ratio_poly"]), "finishing": _times(d["finishing_times"]),
             "note": d["refinement_note"] or "", "linear_solver": linear_solver(d["solver_options"]),
         })
@@ -158,6 +167,7 @@ def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
     """``report.md``, the self-contained ``report.html`` and ``results.json`` in ``out``."""
     rows = table_rows(summary["cases"])
     context = {"summary": summary, "rows": rows, "defaults": default_rows(summary["cases"]), "paper_machine": PAPER_MACHINE,
+               "extra_meaning": EXTRA_MEANING,
                "figures": {c["scenario"]: _figures(c, out) for c in summary["cases"]},
                "animations": {c["scenario"]: _animations(c, out) for c in summary["cases"]}}
     paths = {"markdown": out / "report.md", "html": out / "report.html", "results": out / "results.json"}
@@ -169,5 +179,7 @@ def write_report(summary: dict[str, Any], out: Path) -> dict[str, Path]:
 
 def terminal_table(summary: dict[str, Any]) -> str:
     """The table as fixed-width text for the terminal."""
-    return render_template("table1_terminal.txt.j2", rows=table_rows(summary["cases"]),
-                           defaults=default_rows(summary["cases"]), summary=summary)
+    rows, defaults = table_rows(summary["cases"]), default_rows(summary["cases"])
+    width = max([len("case"), *(len(r["case"]) for r in rows + defaults)])
+    return render_template("table1_terminal.txt.j2", rows=rows, defaults=defaults, summary=summary, width=width,
+                           extra_meaning=EXTRA_MEANING)

@@ -34,6 +34,7 @@ EVENT_TOPIC = "modelgen-sweep"
 HARD_MARGIN_S = 10.0  # past the case's limit and the solver's grace, the client gives up on a case
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 POLL_S = 0.1
+PLAIN_EVERY_S = 10.0  # progress lines in a log file
 QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
          "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s"}
 
@@ -92,9 +93,15 @@ def case_record(case: Case, outcome: Mapping[str, Any], worker: str | None = Non
     return record
 
 
-def _warm_up() -> None:
-    """Import the pipeline in a worker before the first case, so that no case pays for it."""
+def _warm_up(own_cluster: bool) -> None:
+    """Import the pipeline in a worker before the first case, so that no case pays for it; in the
+    sweep's own cluster, a Ctrl-C in the terminal ends the worker at once from now on, with the sweep
+    (its start held SIGINT off, see ``_ctrl_c_held``; its solvers die with it)."""
     import modelgen.trajectory.pipeline  # noqa: F401
+
+    if own_cluster and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 # ---------------------------------------------------------------------------------------------- journal
@@ -211,13 +218,14 @@ class _Runner:
         self.total = self.done = self.failed = self.before = 0
         self.start = time.perf_counter()
         self.shown = 0.0
+        self.terminal = stream is not None and stream.isatty()
 
     def run(self, cases: list[Case], total: int, done: int, failed: int) -> float:
         """Solve ``cases`` (of ``total`` in the spec, ``done`` before); the seconds it took."""
         from distributed import as_completed
 
         self.total, self.done, self.failed, self.before = total, done, failed, done
-        self.client.run(_warm_up)
+        self.client.run(_warm_up, not self.external)
         self.client.subscribe_topic(EVENT_TOPIC, self.on_event)
         token = uuid.uuid4().hex[:8]
         self.start = time.perf_counter()
@@ -292,9 +300,10 @@ class _Runner:
             self.client.restart_workers(sorted(running), timeout=60, raise_for_error=False)
 
     def show(self, final: bool = False) -> None:
-        """One progress line, redrawn with ``\\r``: done / failed / running and the time left."""
+        """One progress line: done / failed / running and the time left; on a terminal redrawn with
+        ``\\r`` four times a second, elsewhere (a log file) a line of its own every ``PLAIN_EVERY_S``."""
         now = time.perf_counter()
-        if self.stream is None or (not final and now - self.shown < 0.25):
+        if self.stream is None or (not final and now - self.shown < (0.25 if self.terminal else PLAIN_EVERY_S)):
             return
         self.shown = now
         finished_here = self.done - self.before
@@ -304,7 +313,7 @@ class _Runner:
         running = sum(identity in self.pending for identity in self.started)
         line = (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} done, {self.failed} failed, "
                 f"{running} running, {_clock(left)} left")
-        self.stream.write(f"\r{line:<90}" + ("\n" if final else ""))
+        self.stream.write(f"\r{line:<90}" + ("\n" if final else "") if self.terminal else line + "\n")
         self.stream.flush()
 
 

@@ -6,6 +6,7 @@ the cases already solved from those that are new or changed.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import itertools
 import json
 import os
@@ -98,6 +99,7 @@ def _generator_cases(path: Path, table: Any) -> list[Case]:
     if kind not in generators.GENERATORS:
         raise ScenarioError(f"{path}: generator.kind: unknown generator {kind!r}; known: "
                             f"{', '.join(sorted(generators.GENERATORS))}")
+    _check_parameters(path, kind, [key for key in table if key != "kind"])
     params = {("seed" if key == "seeds" else key): _values(path, f"generator.{key}", value, scalar=key != "seeds")
               for key, value in table.items() if key != "kind"}
     varying = [key for key, values in params.items() if len(values) > 1 and key != "seed"]
@@ -115,6 +117,23 @@ def _generator_cases(path: Path, table: Any) -> list[Case]:
         name = _safe_name("_".join([raw["name"], *(_label(key, chosen[key]) for key in varying)]))
         cases.append(_case(name, raw, source, {"kind": kind, **chosen}))
     return cases
+
+
+def _check_parameters(path: Path, kind: str, keys: list[str]) -> None:
+    """Unknown and missing generator parameters are the sweep file's error, before any case is made
+    (the sweep file names the seed parameter ``seeds``, a list)."""
+    signature = inspect.signature(generators.GENERATORS[kind]).parameters
+    known = {("seeds" if name == "seed" else name): parameter for name, parameter in signature.items()}
+    listing = ", ".join(known)
+    unknown = [key for key in keys if key not in known]
+    if unknown:
+        raise ScenarioError(f"{path}: generator.{unknown[0]}: generator {kind!r} has no parameter {unknown[0]!r}; "
+                            f"its parameters: {listing}")
+    missing = [key for key, parameter in known.items() if parameter.default is inspect.Parameter.empty
+               and key not in keys]
+    if missing:
+        raise ScenarioError(f"{path}: generator: generator {kind!r} needs {', '.join(missing)} "
+                            f"(its parameters: {listing})")
 
 
 def _base_case(path: Path, base: Any) -> Case:

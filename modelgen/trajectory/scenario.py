@@ -154,10 +154,12 @@ class _Reader:
     def fail(self, where: str, problem: str) -> ScenarioError:
         return ScenarioError(f"{self.source}: {where}: {problem}")
 
-    def table(self, raw: dict, key: str, where: str, required: bool = False) -> dict:
+    def table(self, raw: dict, key: str, where: str, required: bool = False, needs: str = "") -> dict:
+        """``raw[key]`` as a table; ``needs`` says what it holds, for the error when it is not one."""
         value = raw.get(key, None if required else {})
         if not isinstance(value, dict):
-            raise self.fail(_join(where, key), "missing table" if value is None else "must be a table")
+            problem = "missing table" if value is None else "must be a table"
+            raise self.fail(_join(where, key), f"{problem}: {needs}" if needs else problem)
         return value
 
     def number(self, raw: dict, key: str, where: str, default: float | None = None,
@@ -300,7 +302,10 @@ def _vehicle(r: _Reader, raw: Any, w: str, index: int) -> VehicleSpec:
                          f"(known: {', '.join(sorted(model.params))})")
         r.number(params, key, f"{w}.params")
     states = set(model.state_names)
-    start, goal = r.table(raw, "start", w, required=True), r.table(raw, "goal", w, required=True)
+    position = ", ".join(f"{key} = ..." for key in model.position)
+    start, goal = (r.table(raw, label, w, required=True, needs=(
+        f"the {label} state of a {model.name!r} vehicle, at least its position, e.g. {label} = {{{position}}} "
+        f"(states: {', '.join(model.state_names)})")) for label in ("start", "goal"))
     for label, table in (("start", start), ("goal", goal)):
         for key in table:
             if key not in states:

@@ -88,8 +88,8 @@ def test_ctrl_c_at_any_moment_of_the_start_prints_one_line(tmp_path):
         time.sleep(fraction * start)
         stderr = ctrl_c(run)
         lines = [line for line in stderr.splitlines() if line.strip()]
-        assert run.returncode == 130 and len(lines) == 1 and lines[0].startswith("modelgen: interrupted"), (
-            fraction, start, stderr)
+        if not (run.returncode == 130 and len(lines) == 1 and lines[0].startswith("modelgen: interrupted")):
+            pytest.fail(f"Ctrl-C at {fraction:g} of the {start:.1f} s start: exit {run.returncode}, stderr:\n{stderr}")
         wait_for(lambda: no_solver_left(folder), 60, "the sweep's solvers to end")
 
 

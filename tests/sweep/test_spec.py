@@ -60,6 +60,10 @@ def test_invalid_and_unreadable_files_are_cases_with_their_error(tmp_path):
     ('kind = "random"\n', "unknown field"),
     ('base = "table1_case1"\n[generator]\nkind = "random"\n', "either"),
     ('[generator]\nkind = "spiral"\n', "unknown generator"),
+    ('[generator]\nkind = "random"\nseeds = [1]\nspeed = [2]\n',
+     r"generator.speed: generator 'random' has no parameter 'speed'; its parameters: seeds, initial, eval_points"),
+    ('[generator]\nkind = "crossing"\nn = [4]\n', r"generator 'crossing' needs seeds \(its parameters: n, seeds, "),
+    ('[generator]\nkind = "ring"\nn = [4]\nseeds = [1, 2]\n', "generator 'ring' has no parameter 'seeds'"),
     ('base = "table1_case1"\n[grid]\n"initial.method" = []\n', "empty"),
     ('base = "table1_case1"\n[grid]\n"initial.method" = "straight"\n', "list of values"),
 ])
