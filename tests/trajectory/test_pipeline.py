@@ -1,6 +1,7 @@
 """solve_scenario: the one trajectory pipeline, its time limit, its result, and what it never does again (parse the .nl)."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -149,29 +150,48 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+ITERATION_ROW = re.compile(r"^\s*\d+r?\s+[-+]?\d\.\d+e[-+]\d+")
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_a_signal_to_modelgen_solve_leaves_no_solver_behind(tmp_path, sig):
     """SIGTERM and SIGINT stop the solver on the way out; SIGKILL leaves that to the kernel, which the
-    bundled driver asked (``--die-with-parent``) to kill it with its parent."""
+    bundled driver asked (``--die-with-parent``) to kill it with its parent. The signal goes once the
+    solver prints its iterations (``--log``), however long the build before took."""
     path = tmp_path / "ring.json"
     path.write_text(json.dumps(generators.ring(12)))
     command = [sys.executable, "-m", "modelgen", "solve", str(path), "--out", str(tmp_path / "out"), "--no-plots",
-               "--paper"]   # one long solve (about 10 s): rounds of a second each could all end before the signal
-    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    solver = None
-    deadline = time.time() + 60
-    while solver is None and time.time() < deadline and process.poll() is None:
-        solver = next((c for c in _children(process.pid) if "ipopt" in Path(f"/proc/{c}/cmdline").read_text()), None)
+               "--paper", "--log"]   # one long solve (about 10 s): rounds of a second each could all end before the signal
+    process = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # nohup hands it on ignored
+    try:
+        seen = []
+        for line in process.stdout:
+            seen.append(line)
+            if ITERATION_ROW.match(line):
+                break
+        else:
+            pytest.fail("the solver never printed an iteration:\n" + "".join(seen[-20:]))
+        solvers_running = [c for c in _children(process.pid) if "ipopt" in _cmdline(c)]
+        assert len(solvers_running) == 1, solvers_running
+        process.send_signal(sig)
+        process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    gone = time.monotonic() + 60   # a deadline for a solver that would otherwise run on; the kernel's kill takes ms
+    while _alive(solvers_running[0]) and time.monotonic() < gone:
         time.sleep(0.05)
-    assert solver is not None, "the solver never started"
-    time.sleep(0.5)
-    process.send_signal(sig)
-    process.wait(timeout=30)
-    gone = time.time() + 5
-    while _alive(solver) and time.time() < gone:
-        time.sleep(0.05)
-    assert not _alive(solver), "the solver outlived modelgen"
+    assert not _alive(solvers_running[0]), "the solver outlived modelgen"
     assert process.returncode != 0
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:
+        return ""
 
 
 def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
