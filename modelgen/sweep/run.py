@@ -186,10 +186,11 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
 def _ctrl_c_held() -> Iterator[None]:
     """SIGINT blocked while a LocalCluster starts, so that a Ctrl-C then arrives once it can be closed.
 
-    The cluster's threads and its worker processes, started meanwhile, keep SIGINT blocked: a
-    Ctrl-C in the terminal reaches the sweep alone, which shuts them down, instead of tracebacks from
-    workers caught in their imports. (Solvers unblock it again: see ``runner._prepare_child``.)
-    Multiprocessing's resource tracker is started first: starting it unblocks SIGINT in its thread.
+    The cluster's threads and its worker processes, started meanwhile, inherit the block: a Ctrl-C
+    in the terminal reaches the sweep alone, which shuts them down, instead of tracebacks from workers
+    caught in their imports. Once warm the workers take SIGINT again (``_warm_up``), and solvers
+    always do (``runner._prepare_child``). Multiprocessing's resource tracker is started first:
+    starting it unblocks SIGINT in its thread.
     Python runs signal handlers in the main thread only; in another thread the cluster starts as before.
     """
     if threading.current_thread() is not threading.main_thread():
@@ -313,7 +314,7 @@ class _Runner:
         running = sum(identity in self.pending for identity in self.started)
         line = (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} done, {self.failed} failed, "
                 f"{running} running, {_clock(left)} left")
-        self.stream.write(f"\r{line:<90}" + ("\n" if final else "") if self.terminal else line + "\n")
+        self.stream.write((f"\r{line:<90}" + ("\n" if final else "")) if self.terminal else line + "\n")
         self.stream.flush()
 
 

@@ -35,6 +35,15 @@ def test_on_a_terminal_the_progress_line_is_redrawn():
         progress.show()
         progress.shown -= 1.0
         progress.show(final=True)
-    written = os.read(main, 4096).decode()
+    chunks = []
+    while True:   # to the end: once the other side is closed, Linux answers EIO
+        try:
+            chunk = os.read(main, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
     os.close(main)
+    written = b"".join(chunks).decode()
     assert written.count("\r[") == 2 and "3/10 done" in written
