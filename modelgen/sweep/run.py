@@ -11,7 +11,9 @@ import json
 import logging
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Iterator, Mapping
@@ -32,6 +34,7 @@ EVENT_TOPIC = "modelgen-sweep"
 HARD_MARGIN_S = 10.0  # past the case's limit and the solver's grace, the client gives up on a case
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 POLL_S = 0.1
+PLAIN_EVERY_S = 10.0  # progress lines in a log file
 QUIET = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
          "distributed.worker.memory.monitor-interval": "1s", "distributed.admin.system-monitor.interval": "2s"}
 
@@ -90,9 +93,15 @@ def case_record(case: Case, outcome: Mapping[str, Any], worker: str | None = Non
     return record
 
 
-def _warm_up() -> None:
-    """Import the pipeline in a worker before the first case, so that no case pays for it."""
+def _warm_up(own_cluster: bool) -> None:
+    """Import the pipeline in a worker before the first case, so that no case pays for it; in the
+    sweep's own cluster, a Ctrl-C in the terminal ends the worker at once from now on, with the sweep
+    (its start held SIGINT off, see ``_ctrl_c_held``; its solvers die with it)."""
     import modelgen.trajectory.pipeline  # noqa: F401
+
+    if own_cluster and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 # ---------------------------------------------------------------------------------------------- journal
@@ -132,7 +141,8 @@ class Journal:
 # ---------------------------------------------------------------------------------------------- cluster
 
 @contextlib.contextmanager
-def connect(workers: int | None = None, scheduler: str | None = None, retries: int = 2) -> Iterator[Any]:
+def connect(workers: int | None = None, scheduler: str | None = None, retries: int = 2,
+            dashboard: bool = False) -> Iterator[Any]:
     """A Dask client: on the running cluster at ``scheduler``, else on a new LocalCluster.
 
     The LocalCluster has ``workers`` processes (default: the cores) of one thread and one BLAS
@@ -140,7 +150,8 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
     dead worker ``retries`` times (``distributed.scheduler.allowed-failures``). A case is one call
     of about a second, so the cluster's own upkeep is slowed to match (``QUIET``): workers do not
     sample their stacks, and the event-loop tick and memory and system monitors run once a second
-    or less, which took a tenth of a second of CPU per case from the solves.
+    or less, which took a tenth of a second of CPU per case from the solves. Everything it opens
+    listens on 127.0.0.1 only; its dashboard is there with ``dashboard``, and off otherwise.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -153,11 +164,46 @@ def connect(workers: int | None = None, scheduler: str | None = None, retries: i
         with client:
             yield client
         return
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries, **QUIET}):
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR, env=BLAS_ENV)
-    with cluster, Client(cluster) as client:
-        yield client
+    with contextlib.ExitStack() as stack:
+        with _ctrl_c_held(), dask.config.set({"distributed.scheduler.allowed-failures": retries, **QUIET}):
+            # the scheduler serves HTTP (health, metrics) even without its dashboard: on a free port of 127.0.0.1
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": dashboard}, silence_logs=logging.ERROR,
+                env=BLAS_ENV))
+        client = stack.enter_context(Client(cluster))
+        if dashboard:
+            print(f"modelgen: the sweep's dashboard is at {client.dashboard_link}", file=sys.stderr)
+        try:
+            yield client
+        except KeyboardInterrupt:
+            # the cluster is closed in the middle of its work: what its parts say of that is no news
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            raise
+
+
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """SIGINT blocked while a LocalCluster starts, so that a Ctrl-C then arrives once it can be closed.
+
+    The cluster's threads and its worker processes, started meanwhile, inherit the block: a Ctrl-C
+    in the terminal reaches the sweep alone, which shuts them down, instead of tracebacks from workers
+    caught in their imports. Once warm the workers take SIGINT again (``_warm_up``), and solvers
+    always do (``runner._prepare_child``). Multiprocessing's resource tracker is started first:
+    starting it unblocks SIGINT in its thread.
+    Python runs signal handlers in the main thread only; in another thread the cluster starts as before.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class _Runner:
@@ -173,13 +219,14 @@ class _Runner:
         self.total = self.done = self.failed = self.before = 0
         self.start = time.perf_counter()
         self.shown = 0.0
+        self.terminal = stream is not None and stream.isatty()
 
     def run(self, cases: list[Case], total: int, done: int, failed: int) -> float:
         """Solve ``cases`` (of ``total`` in the spec, ``done`` before); the seconds it took."""
         from distributed import as_completed
 
         self.total, self.done, self.failed, self.before = total, done, failed, done
-        self.client.run(_warm_up)
+        self.client.run(_warm_up, not self.external)
         self.client.subscribe_topic(EVENT_TOPIC, self.on_event)
         token = uuid.uuid4().hex[:8]
         self.start = time.perf_counter()
@@ -254,9 +301,10 @@ class _Runner:
             self.client.restart_workers(sorted(running), timeout=60, raise_for_error=False)
 
     def show(self, final: bool = False) -> None:
-        """One progress line, redrawn with ``\\r``: done / failed / running and the time left."""
+        """One progress line: done / failed / running and the time left; on a terminal redrawn with
+        ``\\r`` four times a second, elsewhere (a log file) a line of its own every ``PLAIN_EVERY_S``."""
         now = time.perf_counter()
-        if self.stream is None or (not final and now - self.shown < 0.25):
+        if self.stream is None or (not final and now - self.shown < (0.25 if self.terminal else PLAIN_EVERY_S)):
             return
         self.shown = now
         finished_here = self.done - self.before
@@ -266,7 +314,7 @@ class _Runner:
         running = sum(identity in self.pending for identity in self.started)
         line = (f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} done, {self.failed} failed, "
                 f"{running} running, {_clock(left)} left")
-        self.stream.write(f"\r{line:<90}" + ("\n" if final else ""))
+        self.stream.write((f"\r{line:<90}" + ("\n" if final else "")) if self.terminal else line + "\n")
         self.stream.flush()
 
 
@@ -292,15 +340,15 @@ def run_sweep(spec: str | os.PathLike, out_dir: str | os.PathLike, workers: int 
               scheduler: str | None = None, timeout: float | None = None, retries: int = 2,
               keep_files: bool = False, progress: bool = True, solver: str | os.PathLike | None = None,
               profile: str | None = None, solver_options: Mapping[str, Any] | None = None,
-              stop_grace: float = STOP_GRACE_S) -> SweepSummary:
+              stop_grace: float = STOP_GRACE_S, dashboard: bool = False) -> SweepSummary:
     """Solve every case of ``spec`` not yet recorded in ``out_dir``, then write ``sweep.json`` and ``report.html``.
 
     ``workers``: processes of a new LocalCluster (default: the cores); ``scheduler``: the address
     of a running cluster instead; ``timeout``: wall seconds per case (the whole pipeline);
     ``retries``: attempts after a failure or a dead worker; ``keep_files``: plots and a commented
     ``.nl`` per case; ``progress``: a progress line on stderr; ``solver``, ``profile``,
-    ``solver_options``, ``stop_grace``: as in :class:`SolveOptions`. Ctrl-C stops the cases left
-    and keeps those done; the next run resumes.
+    ``solver_options``, ``stop_grace``: as in :class:`SolveOptions`; ``dashboard``: the LocalCluster's
+    Dask dashboard, on 127.0.0.1. Ctrl-C stops the cases left and keeps those done; the next run resumes.
     """
     cases = load_cases(spec)
     out = Path(out_dir).expanduser().resolve()
@@ -315,7 +363,7 @@ def run_sweep(spec: str | os.PathLike, out_dir: str | os.PathLike, workers: int 
                 journal.add(case_record(case, {"status": "error", "message": case.error}))
         todo = [case for case in cases if case.identity not in journal.records]
         if todo:
-            with connect(workers, scheduler, retries) as client:
+            with connect(workers, scheduler, retries, dashboard) as client:
                 run["workers"] = len(client.scheduler_info()["workers"])
                 known = [journal.records[c.identity] for c in cases if c.identity in journal.records]
                 runner = _Runner(client, journal, settings, retries, sys.stderr if progress else None,
