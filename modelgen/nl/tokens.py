@@ -9,6 +9,7 @@ without a Python loop over instances or over the terms of a long sum.
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,7 @@ from ..model.expr import (BINARY_FUNCTIONS, UNARY_FUNCTIONS, Apply, Const, Expr,
 from .opcodes import BY_NAME
 
 ROW, OP, COUNT, VAR, NUMBER = range(5)  # token kinds; ROW opens a record (``C12``, ``O0 0``)
-PLUS, SUMLIST = BY_NAME["add"].code, 54
+PLUS, SUMLIST = BY_NAME["add"].code, BY_NAME["sumlist"].code
 
 
 @dataclass(frozen=True)
@@ -28,10 +29,6 @@ class Fixing:
 
     mask: np.ndarray
     values: np.ndarray
-
-    @classmethod
-    def none(cls, n_vars: int) -> Fixing:
-        return cls(np.zeros(n_vars, dtype=bool), np.zeros(n_vars))
 
 
 @dataclass
@@ -44,14 +41,14 @@ class Stream:
     starts: np.ndarray  # (instances + 1,)
 
 
-class Plan:
-    """The tokens of one template node over ``counts.size`` elements."""
+class Plan(ABC):
+    """The tokens of one template node over ``counts.size`` elements (``counts[e]`` tokens for element ``e``)."""
 
     counts: np.ndarray
 
+    @abstractmethod
     def place(self, out: Stream, elements: np.ndarray, starts: np.ndarray) -> None:
         """Write the tokens of ``elements`` (flat element numbers) from positions ``starts`` on."""
-        raise NotImplementedError
 
 
 class _Number(Plan):
@@ -216,14 +213,14 @@ def family_plan(terms: list[Expr], shape: tuple[int, ...], fixing: Fixing | None
         return _Number(0.0, size)
     if len(parts) == 1:
         return parts[0]
-    return _Terms(_Stacked(parts, size), np.arange(0, size * len(parts) + 1, len(parts), dtype=np.int64))
+    return _Terms(_Stacked(parts), np.arange(0, size * len(parts) + 1, len(parts), dtype=np.int64))
 
 
 class _Stacked(Plan):
     """Several plans over the same ``size`` elements seen as one over ``size * len(parts)`` elements,
     element ``e * len(parts) + j`` being element ``e`` of part ``j``."""
 
-    def __init__(self, parts: list[Plan], size: int):
+    def __init__(self, parts: list[Plan]):
         self.parts = parts
         self.counts = np.stack([p.counts for p in parts], axis=1).reshape(-1)
 
