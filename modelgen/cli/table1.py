@@ -5,7 +5,7 @@ twice: in the paper's setting (which the speed-up compares) and in the default o
 certificates, refinement), one progress line per stage. Writes into DIR a subfolder per case
 (commented ``.nl`` with ``.row``/``.col``, ``.sol``, log, PNG figures, the case's ``results.json``;
 the default setting's files in ``default/`` beneath it), ``results.json`` with every case, and
-``report.md`` / ``report.html``; prints the table.
+``report.md`` / ``report.html``; prints the table. Exits 0 when every case ends ``solved`` in both settings.
 """
 from __future__ import annotations
 
@@ -53,5 +53,4 @@ def run_command(args: argparse.Namespace) -> int:
     print()
     sys.stdout.write(table1.terminal_table(summary))
     print(f"\nwrote {paths['results']}, {paths['markdown']}, {paths['html']}")
-    return 0 if all(e["status"] == "solved" and e["default"]["status"] in ("solved", "solved_doubtful")
-                    for e in entries) else 1
+    return 0 if all(e["status"] == "solved" and e["default"]["status"] == "solved" for e in entries) else 1

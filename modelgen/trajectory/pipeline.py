@@ -263,6 +263,7 @@ class _Case:
         self.certification: rounds.Certification | None = None
         self.certified: tuple[problem.Problem, list[Trajectory]] | None = None   # what the certification is of
         self.refinement_note: str | None = None
+        self.kept_round: int | None = None   # the round whose files are set aside while refined rounds run
         self.alarm = False
 
     def remaining(self) -> float | None:
@@ -368,10 +369,15 @@ class _Case:
             pairs = rounds.merge(prob.pairs, added) if more else prob.pairs
             refined = self.refinement(prob, trajs, pairs)
             if refined is not None:
-                unrefined = unrefined or (prob, self.result, trajs)
+                if unrefined is None:
+                    unrefined = (prob, self.result, trajs)
+                    self.kept_round = self.round
+                    _move_files(self.out, sc.name, _kept_stub(self.round))
                 eval_s, pairs = refined
             elif not more:
                 break
+        if self.kept_round is not None:
+            _remove_files(self.out, _kept_stub(self.kept_round))
         self.finish_rounds()
 
     def refinement_failed(self, unrefined: tuple[problem.Problem, Result, list[Trajectory]]) -> None:
@@ -386,6 +392,9 @@ class _Case:
                                 f"the solution from before refinement is kept")
         self.report("refine", self.refinement_note, 0.0)
         self.prob, self.result, self.trajs = unrefined
+        rejected = _move_files(self.out, self.sc.name, f"round{self.round}-refined")
+        _move_files(self.out, _kept_stub(self.kept_round), self.sc.name)
+        self.files.update({f"refined_attempt_{path.suffix[1:]}": str(path) for path in rejected})
 
     def solve_round(self, start: WarmStart | None) -> None:
         """Write, solve and read back one NLP, from the previous round's primal-dual point when there is one."""
@@ -584,6 +593,30 @@ def _out_dir(path: str | os.PathLike | None) -> tuple[Path, bool]:
     except OSError as exc:
         raise ModelgenError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
     return out, False
+
+
+ROUND_FILES = (".nl", ".row", ".col", ".sol", ".log")
+
+
+def _kept_stub(round_number: int) -> str:
+    """Where the files of the answer from before refinement wait, in case a refined NLP fails."""
+    return f"round{round_number}-unrefined"
+
+
+def _move_files(folder: Path, old_stub: str, new_stub: str) -> list[Path]:
+    """Rename a round's ``.nl``, ``.row``, ``.col``, ``.sol`` and log from one stub to another; the new paths."""
+    moved = []
+    for suffix in ROUND_FILES:
+        source = folder / f"{old_stub}{suffix}"
+        if source.exists():
+            moved.append(source.replace(folder / f"{new_stub}{suffix}"))
+    return moved
+
+
+def _remove_files(folder: Path, stub: str) -> None:
+    """Drop a set-aside round's files: a later answer replaced them."""
+    for suffix in ROUND_FILES:
+        (folder / f"{stub}{suffix}").unlink(missing_ok=True)
 
 
 def _write_json(path: Path, content: dict[str, Any]) -> None:

@@ -28,7 +28,7 @@ def _with_states(s, eval_states):
 
 @pytest.mark.parametrize("eval_states", sc.EVAL_STATES)
 def test_sizes_follow_the_formulation(eval_states):
-    s = _with_states(sc.load("table1_case1"), eval_states)
+    s = _with_states(sc.load("table1_double_integrator_case1"), eval_states)
     prob = problem.build(s)
     g = prob.grid
     na, nx, nu, ne = 2, 4, 2, g.ne
@@ -142,7 +142,7 @@ def test_initial_duals_lie_in_the_polar_set():
 def test_pair_duals_start_with_a_time_component_within_one_over_d():
     """The time component starts no larger than the spatial part's bound 1/d (d scaled), and the
     grid still uses that range where the spatial part alone cannot separate."""
-    s = sc.load("table1_case3")
+    s = sc.load("table1_double_integrator_case3")
     prob = problem.build(s)
     problem.initialise(prob, [initial.straight_line(v, prob.grid) for v in s.vehicles])
     cap = s.length / s.separation.distance

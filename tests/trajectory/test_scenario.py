@@ -5,7 +5,9 @@ import pytest
 
 from modelgen.trajectory import scenario as sc
 
-BUNDLED = ["fig3_obstacles", "table1_case1", "table1_case2", "table1_case3"]
+TABLE1 = ["table1_case1", "table1_case2", "table1_case3"]
+DOUBLE_INTEGRATOR = [name.replace("table1_", "table1_double_integrator_") for name in TABLE1]
+BUNDLED = ["fig3_obstacles", *TABLE1, *DOUBLE_INTEGRATOR]
 
 
 def test_bundled_scenarios_load_by_stem():
@@ -15,14 +17,17 @@ def test_bundled_scenarios_load_by_stem():
         assert s.name == name and s.vehicles
 
 
-def test_table1_cases_follow_the_paper_setup():
-    for name, count in (("table1_case1", 2), ("table1_case2", 3), ("table1_case3", 4)):
+@pytest.mark.parametrize("names, model", [(TABLE1, "planar_aircraft"), (DOUBLE_INTEGRATOR, "planar")])
+def test_table1_cases_follow_the_paper_setup(names, model):
+    """Aircraft that cannot stop for Table I; the double-integrator cases are kept beside them."""
+    for name, count in zip(names, (2, 3, 4)):
         s = sc.load(name)
         assert len(s.vehicles) == count
         d = s.discretisation
         assert (d.elements, d.nodes, d.eval_points) == (2, 5, 7)
-        assert s.initial == "straight" and all(v.model.name == "planar" for v in s.vehicles)
-    assert [v.name for v in sc.load("table1_case3").vehicles[:3]] == [v.name for v in sc.load("table1_case2").vehicles]
+        assert s.initial == "straight" and all(v.model.name == model for v in s.vehicles)
+    case2, case3 = sc.load(names[1]), sc.load(names[2])
+    assert [(v.name, v.start, v.goal) for v in case3.vehicles[:3]] == [(v.name, v.start, v.goal) for v in case2.vehicles]
 
 
 def test_scenario_from_a_file_path(tmp_path):

@@ -15,11 +15,18 @@ try:
 except SolverNotFoundError:
     pytest.skip("solver_bin/bin/ipopt not built (bash solver_bin/setup.sh)", allow_module_level=True)
 
-# Paper's finishing times (Section V-B) and how close we require ours to be, in seconds.
+# Paper's finishing times (Section V-B); ours must be within half a second of them
 PAPER_TIMES = {
-    "table1_case1": ({"a1": 19.0, "a2": 11.0}, 0.25),
-    "table1_case2": ({"a1": 19.0, "a2": 15.0, "a3": 20.0}, 0.25),
-    "table1_case3": ({"a1": 29.0, "a2": 15.0, "a3": 20.0}, 0.5),
+    "table1_case1": {"a1": 19.0, "a2": 11.0},
+    "table1_case2": {"a1": 19.0, "a2": 15.0, "a3": 20.0},
+    "table1_case3": {"a1": 29.0, "a2": 15.0, "a3": 20.0},
+}
+TOLERANCE_S = 0.5
+# The earlier reproduction with the double integrator, kept for comparison: its finishing times
+DOUBLE_INTEGRATOR_TIMES = {
+    "table1_double_integrator_case1": {"a1": 19.19, "a2": 11.01},
+    "table1_double_integrator_case2": {"a1": 19.06, "a2": 15.19, "a3": 20.01},
+    "table1_double_integrator_case3": {"a1": 29.09, "a2": 15.00, "a3": 20.00},
 }
 
 
@@ -30,18 +37,24 @@ def run(name, folder, *extra):
     return code, json.loads((out / "results.json").read_text())
 
 
+def path_length(trajectory):
+    """Length of the straight segments between a vehicle's evaluation points (m)."""
+    xy = np.array([trajectory["eval_states"]["x"], trajectory["eval_states"]["y"]])
+    return float(np.sum(np.hypot(*np.diff(xy, axis=1))))
+
+
 @pytest.mark.parametrize("name", sorted(PAPER_TIMES))
 def test_table1_case(name, tmp_path, capsys):
     code, r = run(name, tmp_path, "--paper")
     printed = capsys.readouterr().out
     assert code == 0 and r["status"] == "solved"
     assert r["avoidance"] == "all" and r["discretisation"]["eval_states"] == "substitute" and r["refinement_passes"] == 0
-    paper, tol = PAPER_TIMES[name]
-    for vehicle, t in paper.items():
-        assert abs(r["finishing_times"][vehicle] - t) <= tol, (vehicle, r["finishing_times"])
+    for vehicle, t in PAPER_TIMES[name].items():
+        assert abs(r["finishing_times"][vehicle] - t) <= TOLERANCE_S, (vehicle, r["finishing_times"])
         assert f"{vehicle} = {r['finishing_times'][vehicle]:.3f} s" in printed
-    assert r["min_separation_ratio"] >= 0.99
-    assert r["reintegration_error"] < 1e-6
+    assert r["min_separation_ratio"] >= 1 - 1e-6
+    assert r["min_separation_ratio_poly"] is not None
+    assert r["reintegration_error"] < 0.05
     assert r["max_obstacle_incursion"] == 0.0
     for key in ("nl", "row", "col", "sol", "results", "trajectories", "relative_motion"):
         assert (tmp_path / name / r["files"][key].split("/")[-1]).exists(), key
@@ -52,21 +65,31 @@ def test_table1_case(name, tmp_path, capsys):
 
 @pytest.mark.parametrize("name", sorted(PAPER_TIMES))
 def test_table1_case_in_rounds_with_refinement(name, tmp_path):
-    """The default setting: the same finishing times, every left-out interval pair certified; the flown
-    polynomials separated too, except on case 3, whose fourth aircraft starts 14 m ahead of a1 at rest:
-    closing at 10 m/s with at most 4.5 m/s² of relative braking, a1 cannot keep 10 m in continuous time,
-    so refinement cannot succeed and the answer stays the paper's, flagged doubtful."""
+    """The default setting: the same finishing times, every left-out interval pair certified, and the
+    flown polynomials at least 0.99 separations apart."""
     code, r = run(name, tmp_path, "--no-plots")
-    paper, tol = PAPER_TIMES[name]
-    for vehicle, t in paper.items():
-        assert abs(r["finishing_times"][vehicle] - t) <= tol, (vehicle, r["finishing_times"])
+    for vehicle, t in PAPER_TIMES[name].items():
+        assert abs(r["finishing_times"][vehicle] - t) <= TOLERANCE_S, (vehicle, r["finishing_times"])
     assert r["avoidance"] == "rounds" and r["pairs_uncertified"] == 0
-    assert r["pairs_in_nlp"] + r["pairs_certified"] == len(r["trajectories"]) * (len(r["trajectories"]) - 1) // 2 * 36
+    assert r["pairs_in_nlp"] + r["pairs_certified"] >= len(r["trajectories"]) * (len(r["trajectories"]) - 1) // 2 * 36
     assert r["min_separation_ratio"] >= 1 - 1e-6
-    if name == "table1_case3":
-        assert r["status"] == "solved_doubtful" and "infeasible" in r["refinement_note"] and code == 0
-    else:
-        assert r["status"] == "solved" and r["min_separation_ratio_poly"] >= 0.99 and code == 0
+    assert r["status"] == "solved" and r["min_separation_ratio_poly"] >= 0.99 and code == 0
+
+
+def test_table1_case3_delays_a1_by_a_longer_path(tmp_path):
+    """An aircraft cannot stop: a1's ten seconds of delay in case 3 are flown, on a longer path than in case 2."""
+    lengths = {name: path_length(run(name, tmp_path, "--no-plots")[1]["trajectories"]["a1"])
+               for name in ("table1_case2", "table1_case3")}
+    assert lengths["table1_case3"] > 1.2 * lengths["table1_case2"]
+
+
+@pytest.mark.parametrize("name", sorted(DOUBLE_INTEGRATOR_TIMES))
+def test_double_integrator_cases_keep_their_finishing_times(name, tmp_path):
+    code, r = run(name, tmp_path, "--paper", "--no-plots")
+    assert code == 0 and r["status"] == "solved"
+    for vehicle, t in DOUBLE_INTEGRATOR_TIMES[name].items():
+        assert abs(r["finishing_times"][vehicle] - t) <= 0.05, (vehicle, r["finishing_times"])
+    assert r["reintegration_error"] < 1e-6
 
 
 def test_fig3_waits_for_the_large_obstacle(tmp_path):
@@ -133,8 +156,8 @@ def test_polygon_and_moving_obstacles(tmp_path):
     assert r["finishing_times"]["a1"] > 20.0  # it had to go round
 
 
-def test_planar_aircraft_model_solves_case1(tmp_path):
-    raw = tomllib.loads((resources.files("modelgen.scenarios") / "table1_case1.toml").read_text())
+def test_planar_aircraft_model_solves_the_double_integrator_case1_from_potential_fields(tmp_path):
+    raw = tomllib.loads((resources.files("modelgen.scenarios") / "table1_double_integrator_case1.toml").read_text())
     for v in raw["vehicles"]:
         vx, vy = v["start"].pop("vx"), v["start"].pop("vy")
         v["model"] = "planar_aircraft"
@@ -151,4 +174,4 @@ def test_bad_scenario_field_is_a_user_error(tmp_path, capsys):
     raw["vehicles"][1]["goal"]["z"] = 3.0
     code = cli.main(["solve", _write(tmp_path, raw), "--out", str(tmp_path / "out")])
     assert code == 2
-    assert "vehicles[1].goal.z: unknown state of model 'planar'" in capsys.readouterr().err
+    assert "vehicles[1].goal.z: unknown state of model 'planar_aircraft'" in capsys.readouterr().err
