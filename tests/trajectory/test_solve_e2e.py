@@ -66,14 +66,15 @@ def test_table1_case(name, tmp_path, capsys):
 @pytest.mark.parametrize("name", sorted(PAPER_TIMES))
 def test_table1_case_in_rounds_with_refinement(name, tmp_path):
     """The default setting: the same finishing times, every left-out interval pair certified, and the
-    flown polynomials at least 0.99 separations apart."""
+    flown polynomials never closer than the separation."""
     code, r = run(name, tmp_path, "--no-plots")
     for vehicle, t in PAPER_TIMES[name].items():
         assert abs(r["finishing_times"][vehicle] - t) <= TOLERANCE_S, (vehicle, r["finishing_times"])
     assert r["avoidance"] == "rounds" and r["pairs_uncertified"] == 0
     assert r["pairs_in_nlp"] + r["pairs_certified"] >= len(r["trajectories"]) * (len(r["trajectories"]) - 1) // 2 * 36
     assert r["min_separation_ratio"] >= 1 - 1e-6
-    assert r["status"] == "solved" and r["min_separation_ratio_poly"] >= 0.99 and code == 0
+    assert r["status"] == "solved" and code == 0
+    assert r["min_separation_ratio_poly"] >= 1.0   # nothing cuts into the separation disk
 
 
 def test_table1_case3_delays_a1_by_a_longer_path(tmp_path):
