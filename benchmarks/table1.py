@@ -177,7 +177,7 @@ def main() -> None:
                 parts.append(breakdown)
             if args.baseline:
                 baseline.append(baseline_solve(args.baseline, case.scenario, extra))
-        solver_options = runs[0].solver_options
+        solver_options[case.label] = runs[0].solver_options
         solved = [run for run in runs if run.status == "solved"]
         if not solved:
             print(f"{case.label[:26]:26} {runs[0].status}: {runs[0].message[:80]}")
@@ -200,7 +200,8 @@ def main() -> None:
         print(f"{case.label[:26]:26} {case.paper_time_s or float('nan'):8.3f} {median:14.3f} "
               f"{f'[{solver.min():.3f}, {solver.max():.3f}]':>18} {float(np.median(pipeline)):16.3f} "
               f"{solved[0].iterations:6d} {f'{ratio:.1f}x' if ratio else '–':>8}{versus}{failed}", flush=True)
-    print("solver options: " + " ".join(f"{key}={value}" for key, value in solver_options.items()))
+    for label, options_used in solver_options.items():
+        print(f"solver options, {label}: " + " ".join(f"{key}={value}" for key, value in options_used.items()))
     if breakdowns:
         print("\nwhere the solve stage goes (driver --stats, medians; ms per iteration, set-up and process in ms, "
               "shares of the stage's wall time in %):")

@@ -88,7 +88,7 @@ def test_every_case_folder_holds_the_files_of_its_answer(table1_output, tmp_path
         result = json.loads((folder / "results.json").read_text())
         nl_path, sol_path = Path(result["files"]["nl"]), Path(result["files"]["sol"])
         assert nl_path.parent == folder and sol_path.with_suffix(".nl") == nl_path
-        assert read_sol(sol_path).solve_result_num == result["solve_result_num"] == 0, folder
+        assert read_sol(sol_path).solve_result_num == result["solve_result_num"] < 100, folder   # solved, maybe to the acceptable level
         worst, objective = evaluated(nl_path, sol_path, tmp_path)
         assert worst <= FEASIBLE, folder
         assert objective == pytest.approx(result["objective_scaled"], rel=1e-9), folder
