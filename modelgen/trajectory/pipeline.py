@@ -223,7 +223,9 @@ def solve_scenario(scenario: Scenario | str | os.PathLike, options: SolveOptions
 
     ``on_stage(stage, message, seconds)`` is called once per stage that runs (see ``STAGES``); the
     stages of ``ROUND_STAGES`` run once per round, and ``limit`` or ``refine`` report what stopped.
-    With ``options.out_dir`` the files, ``results.json`` included, stay there.
+    With ``options.out_dir`` the files, ``results.json`` included, stay there; its ``.nl``, ``.sol``
+    and log are those of the answer reported (a refined NLP that failed keeps its own as
+    ``roundN-refined.*``).
     """
     case = _Case(options, on_stage or (lambda *_: None))
     try:
