@@ -32,6 +32,7 @@ SCRIPTS = [
     ("scaling.py", r"largest N solved and certified in under 60 s: (\d+|none)", (), True),
     ("linear_solvers.py", r"ldlt / MUMPS Ipopt time \(geometric mean, both optimal\): trajectories \d+\.\d\dx, "
                           r"corpus (\d+\.\d\d|nan)x", (), True),
+    ("peer_models.py", r"targets met: \d+ of \d+ \(build\+write Pyomo/modelgen: .*\)", ("pyomo",), True),
 ]
 
 
