@@ -231,8 +231,10 @@ def opf(data_dir: Path, buses: int) -> pyo.ConcreteModel:
     model = pyo.ConcreteModel(name="opf")
     model.bus_voltage = pyo.Var(range(nbus), bounds=lambda model, i: (BUS_VOLTAGE_MIN[bus[i].bustype],
                                                                       BUS_VOLTAGE_MAX[bus[i].bustype]), initialize=1)
-    model.bus_b_shunt = pyo.Var(range(nbus), bounds=lambda model, i: (bus[i].b_shunt_min, bus[i].b_shunt_max),
-                                initialize=lambda model, i: bus[i].b_shunt0)
+    # a shunt that is not dispatched is fixed at its value, which the files put outside their bounds
+    # [0, 0] at 131 of 662 buses, and Pyomo refuses to write a fixed value outside its bounds
+    model.bus_b_shunt = pyo.Var(range(nbus), bounds=lambda model, i: (bus[i].b_shunt_min, bus[i].b_shunt_max)
+                                if bus[i].b_dispatch != 0 else (None, None), initialize=lambda model, i: bus[i].b_shunt0)
     model.bus_angle = pyo.Var(range(nbus), initialize=0)
     model.branch_tap = pyo.Var(range(nbranch), bounds=(BRANCH_TAP_MIN, BRANCH_TAP_MAX), initialize=1)
     model.branch_def = pyo.Var(range(nbranch), bounds=lambda model, i: (branch[i].def_min, branch[i].def_max),

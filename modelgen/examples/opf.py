@@ -12,7 +12,9 @@ different numbers of branches: ``mg.sum(p_in, by=to, size=n_bus)`` is AMPL's
 ``sum {(k,i,j) in BRANCH: j = b} p_in[k]`` for every bus b. Load buses (type 0) balance exactly;
 generator buses (types 2 and 3) keep their injections within limits, and the objective is the sum
 of their squared active injections. The reference bus's angle, the shunts that are not dispatched,
-the taps of fixed transformers and every phase shift but those of type-4 branches are fixed.
+the taps of fixed transformers and every phase shift but those of type-4 branches are fixed (the
+shunts at the files' values, which lie outside the files' bounds [0, 0] at some buses: the bounds
+hold for dispatched shunts only).
 """
 from __future__ import annotations
 
@@ -109,12 +111,14 @@ def build(data_dir: str | Path, buses: int = 662) -> mg.Model:
     n_bus, frm, to = len(net.bus_type), net.frm, net.to
     m = mg.Model(f"opf_{buses}")
     v = m.var("bus_voltage", n_bus, lb=VOLTAGE_MIN[net.bus_type], ub=VOLTAGE_MAX[net.bus_type], init=1)
-    b_shunt = m.var("bus_b_shunt", n_bus, lb=net.b_shunt_min, ub=net.b_shunt_max, init=net.b_shunt0)
+    dispatched = net.b_dispatch != 0   # the others are fixed at their value, outside the files' bounds at some buses
+    b_shunt = m.var("bus_b_shunt", n_bus, lb=np.where(dispatched, net.b_shunt_min, -np.inf),
+                    ub=np.where(dispatched, net.b_shunt_max, np.inf), init=net.b_shunt0)
     angle = m.var("bus_angle", n_bus, init=0)
     tap = m.var("branch_tap", len(frm), lb=TAP_MIN, ub=TAP_MAX, init=1)
     shift = m.var("branch_def", len(frm), lb=net.def_min, ub=net.def_max, init=net.def0)
     angle.fix(mask=net.bus_type == 3)
-    b_shunt.fix(mask=net.b_dispatch == 0)
+    b_shunt.fix(mask=~dispatched)
     tap.fix(mask=(net.branch_type == 0) | (net.branch_type == 3))
     shift.fix(mask=net.branch_type != 4)
 
