@@ -9,7 +9,7 @@ The modelgen models are ``modelgen/examples/<model>.py``; the Pyomo ones
 ``benchmarks/peer_models_pyomo.py``, written as Pyomo's ``examples/performance/jump/`` files write
 them. Each build + write runs in its own process (Pyomo's default ``.nl`` writer, no names; ours
 with ``names=False``), the two tools alternating which goes first, ``--repeat`` times; medians are
-reported, with the peak memory of the process (``ru_maxrss``), the file's size and its header's
+reported, with the peak memory of the process (VmHWM), the file's size and its header's
 variable and constraint counts. Then the bundled driver (its defaults: MUMPS) solves each file
 ``--solve-repeat`` times, interleaved: status, iterations, objective (our evaluator on the returned
 point) and Ipopt's CPU time (median). The OPF data are read from ``../shared/peer-data/opf/``
@@ -74,6 +74,16 @@ def builder(tool: str, model: str) -> Callable[[int], Any]:
     return functools.partial(build, OPF_DATA) if model == "opf" else build
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB. VmHWM starts afresh at exec; ``ru_maxrss`` does not,
+    so a child would report its parent's peak whenever that was higher."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def header_counts(path: Path) -> tuple[int, int]:
     """Variables and constraints from the second line of an ``.nl`` header."""
     with open(path, "rb") as f:
@@ -97,7 +107,7 @@ def child(tool: str, model: str, size: int, path: Path) -> None:
     end = time.perf_counter()
     n_vars, n_cons = header_counts(path)
     print(json.dumps({"build_s": middle - start, "write_s": end - middle, "size_mb": path.stat().st_size / 1e6,
-                      "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                      "peak_mb": peak_rss_mb(),
                       "n_vars": n_vars, "n_cons": n_cons}))
 
 
@@ -114,7 +124,8 @@ def solve(path: Path, timeout: float) -> dict:
     """Our driver on one file: status, iterations, objective and Ipopt's CPU seconds."""
     from modelgen.solvers import solve_nl
 
-    result = solve_nl(path, timeout=timeout, log=open(os.devnull, "w"))
+    with open(os.devnull, "w") as log:
+        result = solve_nl(path, timeout=timeout, log=log)
     return {"status": result.status.word, "iterations": result.iterations, "objective": result.objective,
             "solver_s": result.solver_time_s}
 
