@@ -33,6 +33,7 @@ SCRIPTS = [
     ("plots.py", r"plots / solves: \d+\.\d\dx \(plots \d+\.\d\d s, \d+\.\d\d s of CPU, solves \d+\.\d\d s, 0 warnings\)", ("matplotlib",), True),
     ("linear_solvers.py", r"ldlt / MUMPS Ipopt time \(geometric mean, both optimal\): trajectories \d+\.\d\dx, "
                           r"corpus (\d+\.\d\d|nan)x", (), True),
+    ("peer_models.py", r"targets met: \d+ of \d+ \(build\+write Pyomo/modelgen: .*\)", ("pyomo",), True),
 ]
 
 
