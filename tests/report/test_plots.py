@@ -1,6 +1,7 @@
 """The PNG figures: no warnings at any size, and the relative-motion figure's overall title clear of its panels."""
 from __future__ import annotations
 
+import functools
 import warnings
 
 import pytest
@@ -13,10 +14,21 @@ from modelgen.trajectory import SolveOptions, solve_scenario
 pytest.importorskip("matplotlib")
 
 
+@functools.lru_cache(maxsize=None)
+def _solved(name: str):
+    scenario = build("crossing", n=100, seed=0) if name == "crossing_100" else name
+    return solve_scenario(scenario, SolveOptions(plots=False))
+
+
 @pytest.fixture(scope="module", params=["table1_case3", "fig3_obstacles", "crossing_100"])
 def solved(request):
-    scenario = build("crossing", n=100, seed=0) if request.param == "crossing_100" else request.param
-    return solve_scenario(scenario, SolveOptions(plots=False))
+    return _solved(request.param)
+
+
+@pytest.fixture(scope="module", params=["table1_case3", "crossing_100"])
+def solved_pairs(request):
+    """The cases with vehicle pairs, the ones that have a relative-motion figure."""
+    return _solved(request.param)
 
 
 def test_figures_raise_no_warnings(solved, tmp_path):
@@ -30,10 +42,9 @@ def test_figures_raise_no_warnings(solved, tmp_path):
             assert min(image.size) > 300
 
 
-def test_overall_title_is_clear_of_the_panels(solved):
+def test_overall_title_is_clear_of_the_panels(solved_pairs):
+    solved = solved_pairs
     sep = solved.checks["separation"]
-    if sep is None:
-        pytest.skip("one vehicle: no relative motion")
     fig = plots.relative_motion_figure(solved.scenario, solved.trajectories, sep["pairs"])
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
