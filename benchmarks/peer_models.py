@@ -66,6 +66,8 @@ def builder(tool: str, model: str) -> Callable[[int], Any]:
     """The function building ``model`` with ``tool`` from its size, imported before any timing starts."""
     if tool == "modelgen":
         build = importlib.import_module(f"modelgen.examples.{model}").build
+        importlib.import_module("modelgen.model.model")   # modelgen loads its modules on first use
+        importlib.import_module("modelgen.nl.writer")
     else:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import peer_models_pyomo

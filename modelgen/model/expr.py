@@ -11,10 +11,10 @@ sub-trees fold as they are built.
 """
 from __future__ import annotations
 
+import sys
 from typing import Any, Callable
 
 import numpy as np
-from scipy import sparse
 
 ArrayLike = Any
 
@@ -475,7 +475,9 @@ def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
     rows of different lengths (a scipy.sparse or dense matrix with structural zeros) a grouped sum,
     so no zero-weighted term reaches the ``.nl`` file.
     """
-    if sparse.issparse(matrix):
+    sparse = sys.modules.get("scipy.sparse")   # a sparse matrix can exist only once scipy.sparse is loaded
+    is_sparse = sparse is not None and sparse.issparse(matrix)
+    if is_sparse:
         csr = sparse.csr_array(matrix)
         csr.sum_duplicates()
         csr.eliminate_zeros()
@@ -488,7 +490,7 @@ def dot(matrix: ArrayLike, expr: ArrayLike) -> Any:
         rows, cols = np.nonzero(a)
         weights, shape = a[rows, cols], a.shape
     if not isinstance(expr, Expr):
-        dense = matrix.toarray() if sparse.issparse(matrix) else np.asarray(matrix, dtype=float)
+        dense = matrix.toarray() if is_sparse else np.asarray(matrix, dtype=float)
         return np.einsum("mn,...n->...m", dense, np.asarray(expr, dtype=float))
     if expr.ndim == 0 or shape[1] != expr.shape[-1]:
         raise ValueError(f"dot: matrix of shape {shape} does not match an expression of shape {expr.shape}")
