@@ -7,27 +7,16 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import psutil
 import pytest
-from conftest import alive, generator_spec, journal, needs_solver, slow_solver, solver_pids
+from conftest import alive, generator_spec, journal, needs_solver, slow_solver, solver_pids, wait_for
 
 from modelgen.sweep import run_sweep
 
 pytestmark = needs_solver
 REPO = Path(__file__).resolve().parents[2]
-
-
-def _wait_for(condition, seconds: float, what: str):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        found = condition()
-        if found:
-            return found
-        time.sleep(0.05)
-    pytest.fail(f"timed out waiting for {what}")
 
 
 @pytest.fixture
@@ -40,7 +29,7 @@ def processes(tmp_path):
                                  "--scheduler-file", str(address_file)],
                                 **common)]
     try:
-        _wait_for(lambda: address_file.exists() and address_file.stat().st_size, 60, "the scheduler")
+        wait_for(lambda: address_file.exists() and address_file.stat().st_size, 60, "the scheduler")
         address = json.loads(address_file.read_text())["address"]
         started += [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
                                       "--host", "127.0.0.1", "--no-dashboard", "--dashboard-address", "127.0.0.1:0"],
@@ -79,9 +68,9 @@ def test_a_killed_worker_is_replaced_its_solver_dies_and_every_case_ends_once(tm
                 return pid, with_parent.pid
         return None
 
-    solver_pid, worker_pid = _wait_for(a_running_solver, 60, "a solver started by a worker")
+    solver_pid, worker_pid = wait_for(a_running_solver, 60, "a solver started by a worker")
     os.kill(worker_pid, signal.SIGKILL)
-    _wait_for(lambda: not alive(solver_pid), 5, "the dead worker's solver to die with it")
+    wait_for(lambda: not alive(solver_pid), 5, "the dead worker's solver to die with it")
     sweep.join(timeout=120)
     assert not sweep.is_alive()
     records = journal(out)
