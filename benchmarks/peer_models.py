@@ -183,12 +183,17 @@ def run_size(benchmark: Benchmark, size: int, args: argparse.Namespace, out: Pat
             print(f"  {file:14} {last['status']:>8} {last['iterations'] or 0:5d} {objective:>22} "
                   f"{row[tool]['solve']['solver_s']:12.3f}")
         a, b = row["modelgen"]["solve"], row["pyomo"]["solve"]
+        row["statuses"] = f"{a['status']} / {b['status']}"
+        row["both_solved"] = a["status"] == b["status"] == "solved"
         row["solve"] = a["solver_s"] / b["solver_s"] if b["solver_s"] else math.nan
         row["same_iterations"] = a["iterations"] == b["iterations"]
         row["objective_difference"] = relative_difference(a["objective"], b["objective"])
-        print(f"  driver time ours/Pyomo's {row['solve']:.2f}x (median of {args.solve_repeat}); iterations "
-              f"{'the same' if row['same_iterations'] else 'differ'}; objectives differ by "
-              f"{row['objective_difference']:.1e} (relative)", flush=True)
+        if row["both_solved"]:
+            print(f"  driver time ours/Pyomo's {row['solve']:.2f}x (median of {args.solve_repeat}); iterations "
+                  f"{'the same' if row['same_iterations'] else 'differ'}; objectives differ by "
+                  f"{row['objective_difference']:.1e} (relative)", flush=True)
+        else:
+            print(f"  not both solved ({row['statuses']}): no time ratio", flush=True)
     return row
 
 
@@ -204,6 +209,9 @@ def summary(rows: dict[str, dict]) -> str:
         sizes.append(f"{name} {row['size']:.2f}{'' if row['counts'] else ', counts differ'}")
         if "solve" in row:
             checked += 1
+            if not row["both_solved"]:
+                solves.append(f"{name} {row['statuses']}")
+                continue
             met += row["solve"] <= SOLVE_TARGET and row["same_iterations"] and row["objective_difference"] <= 1e-8
             solves.append(f"{name} {row['solve']:.2f}x{'' if row['same_iterations'] else ', iterations differ'}"
                           f"{'' if row['objective_difference'] <= 1e-8 else ', objectives differ'}")
