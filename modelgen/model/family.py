@@ -175,6 +175,7 @@ def flatten(node: Expr, shape: tuple[int, ...], owner: Any, what: str) -> Affine
         else:
             nonlinear.append(term if term.shape == shape else map_leaves(term, lambda a, extra: a, shape))
     size = int(np.prod(shape, dtype=np.int64))
+    parts = Parts(shape, merge_equal_blocks(parts.blocks), parts.const, parts.nonlinear)
     coef, var = parts.coef, parts.var
     terms = coef.shape[-1]
     coef = np.ascontiguousarray(coef).reshape(size, terms)
@@ -183,32 +184,25 @@ def flatten(node: Expr, shape: tuple[int, ...], owner: Any, what: str) -> Affine
     _check_finite(const.reshape(-1), what, shape, "constant")
     for term in nonlinear:
         _check_constants(term, what)
-    coef, var = merge_equal_columns(coef, var)
     return Affine(shape, coef, var, np.ascontiguousarray(const).reshape(-1), nonlinear)
 
 
-def merge_equal_columns(coef: np.ndarray, var: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Linear terms that name the same variable in every instance (``y[i] - 2*y[i]`` in a stencil)
-    become one column with the summed coefficient, so rows rarely need merging at write time.
-
-    Only columns that agree in the first instance are compared, so a long sum of distinct
-    variables in one row costs one ``unique``.
-    """
-    if var.shape[1] < 2 or var.shape[0] == 0:
-        return coef, var
-    _, first, inverse, counts = np.unique(var[0], return_index=True, return_inverse=True, return_counts=True)
-    if (counts == 1).all():
-        return coef, var
-    coef = coef.copy()
-    keep = np.ones(var.shape[1], dtype=bool)
-    for j in np.flatnonzero(counts[inverse] > 1):
-        leader = first[inverse[j]]
-        if j != leader and np.array_equal(var[:, j], var[:, leader]):
-            coef[:, leader] += coef[:, j]
-            keep[j] = False
-    if keep.all():
-        return coef, var
-    return np.ascontiguousarray(coef[:, keep]), np.ascontiguousarray(var[:, keep])
+def merge_equal_blocks(blocks: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Single-column blocks that name the same variables (``y[i] - 2*y[i]`` in a stencil) become one
+    block with the summed coefficient, before the columns are joined, so rows rarely need merging
+    at write time; candidates are found by shape and end values, then compared whole."""
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    seen: dict[tuple, int] = {}
+    for coef, var in blocks:
+        if var.shape[-1] == 1 and var.size:
+            key = (var.shape, int(var.flat[0]), int(var.flat[-1]))
+            at = seen.get(key)
+            if at is not None and np.array_equal(out[at][1], var):
+                out[at] = (out[at][0] + coef, out[at][1])
+                continue
+            seen[key] = len(out)
+        out.append((coef, var))
+    return out
 
 
 def _check_owner(node: Expr, owner: Any, what: str) -> None:
