@@ -17,6 +17,7 @@ CHILD = r"""
 import signal, sys
 import modelgen as mg
 stub, handler = sys.argv[1], sys.argv[2]
+signal.signal(signal.SIGINT, signal.default_int_handler)   # as in a terminal, even when started under nohup
 if handler == "own":
     signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(143))
 m = mg.Model("big")
@@ -97,6 +98,7 @@ def test_a_write_outside_the_main_thread_works(tmp_path):
 
 
 def test_a_signal_during_the_renames_is_raised_after_them():
+    interactive = signal.signal(signal.SIGINT, signal.default_int_handler)   # nohup hands SIGINT on ignored
     guard = InterruptGuard()
     renamed = False
     try:
@@ -107,8 +109,10 @@ def test_a_signal_during_the_renames_is_raised_after_them():
                 renamed = True
     finally:
         guard.stop()
+        restored = signal.getsignal(signal.SIGINT)
+        signal.signal(signal.SIGINT, interactive)
     assert renamed
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert restored is signal.default_int_handler
 
 
 def test_a_handler_of_the_program_is_left_alone():
