@@ -18,8 +18,6 @@ from ..model.family import Affine
 from ..model.model import Model
 from .tokens import Fixing
 
-SPARSE_WIDTH = 32  # occurrence matrices wider than this, and mostly padding, go entry by entry
-
 
 @dataclass
 class Entries:
@@ -67,8 +65,7 @@ class Layout:
 
 
 def occurrences(node: Expr, full: tuple[int, ...]) -> np.ndarray:
-    """Model variable indices used by every element of ``full``: shape ``full + (W,)``, rows padded
-    with -1 where a grouped sum is shorter than the longest."""
+    """Model variable indices used by every element of ``full``: shape ``full + (W,)``."""
     if isinstance(node, Const):
         return np.zeros(full + (0,), dtype=np.int64)
     if isinstance(node, VarRef):
@@ -76,38 +73,69 @@ def occurrences(node: Expr, full: tuple[int, ...]) -> np.ndarray:
     if isinstance(node, Sum):
         inner = occurrences(node.arg, full + (node.terms,))
         return inner.reshape(full + (-1,))
-    if isinstance(node, GroupSum):
-        inner = occurrences(node.arg, node.arg.shape)
-        counts = node.counts
-        slot = np.arange(int(counts.max(initial=0)))
-        present = slot < counts[:, None]
-        term = np.where(present, node.indptr[:-1, None] + slot, 0)
-        grouped = np.where(present[..., None], inner[term], -1) if len(inner) else np.full(term.shape + (0,), -1)
-        return np.broadcast_to(grouped.reshape(node.shape + (-1,)), full + (grouped.shape[1] * grouped.shape[2],))
     assert isinstance(node, Apply)
     return np.concatenate([occurrences(a, full) for a in node.args], axis=-1)
+
+
+def occurrence_pairs(node: Expr, full: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``(element, variable)`` of every variable occurrence over the elements of ``full`` (C order):
+    the form for grouped sums, whose elements have different numbers of occurrences."""
+    size = int(np.prod(full, dtype=np.int64))
+    if isinstance(node, Const):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if isinstance(node, VarRef):
+        return np.arange(size), np.broadcast_to(node.index, full).reshape(-1)
+    if isinstance(node, Sum):
+        element, variable = occurrence_pairs(node.arg, full + (node.terms,))
+        return element // node.terms, variable
+    if isinstance(node, GroupSum):
+        if node.shape != full:
+            raise ValueError(f"a grouped sum of shape {node.shape} inside a family of shape {full}")
+        term, variable = occurrence_pairs(node.arg, node.arg.shape)
+        return np.repeat(np.arange(size), node.counts)[term], variable
+    assert isinstance(node, Apply)
+    pairs = [occurrence_pairs(a, full) for a in node.args]
+    return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+
+
+def _has_group_sum(node: Expr) -> bool:
+    if isinstance(node, GroupSum):
+        return True
+    if isinstance(node, Sum):
+        return _has_group_sum(node.arg)
+    return isinstance(node, Apply) and any(_has_group_sum(a) for a in node.args)
 
 
 @dataclass
 class _Prepared:
     """One family's occurrences with fixed variables taken out: linear terms of fixed variables
-    moved into ``shift`` (their value per instance), their places set to -1 like padding."""
+    moved into ``shift`` (their value per instance), their places set to -1."""
 
     coef: np.ndarray  # (size, L)
     var: np.ndarray  # (size, L), -1 for none
-    nonlinear: np.ndarray  # (size, W), -1 for none
+    nonlinear: np.ndarray  # (size, W), -1 for none: the terms without grouped sums
+    grouped: tuple[np.ndarray, np.ndarray]  # (row, variable) pairs of the terms with grouped sums
     shift: np.ndarray  # (size,)
+
+    def nonlinear_variables(self) -> list[np.ndarray]:
+        """Every nonlinear occurrence's variable (-1 for none)."""
+        return [self.nonlinear, self.grouped[1]]
 
 
 def _prepare(body: Affine, fixing: Fixing) -> _Prepared:
-    columns = [occurrences(t, body.shape).reshape(body.size, -1) for t in body.nonlinear]
+    columns = [occurrences(t, body.shape).reshape(body.size, -1) for t in body.nonlinear if not _has_group_sum(t)]
     nonlinear = np.hstack(columns) if columns else np.zeros((body.size, 0), dtype=np.int64)
+    pairs = [occurrence_pairs(t, body.shape) for t in body.nonlinear if _has_group_sum(t)]
+    grouped = ((np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])) if pairs
+               else (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)))
     if not fixing.mask.any():
-        return _Prepared(body.coef, body.var, nonlinear, np.zeros(body.size))
+        return _Prepared(body.coef, body.var, nonlinear, grouped, np.zeros(body.size))
     fixed = fixing.mask[body.var]
     shift = (np.where(fixed, body.coef, 0.0) * fixing.values[body.var]).sum(axis=1)
-    nonlinear = np.where((nonlinear >= 0) & fixing.mask[nonlinear], -1, nonlinear)
-    return _Prepared(np.where(fixed, 0.0, body.coef), np.where(fixed, -1, body.var), nonlinear, shift)
+    nonlinear = np.where(fixing.mask[nonlinear], -1, nonlinear)
+    free = ~fixing.mask[grouped[1]]
+    return _Prepared(np.where(fixed, 0.0, body.coef), np.where(fixed, -1, body.var), nonlinear,
+                     (grouped[0][free], grouped[1][free]), shift)
 
 
 def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,7 +149,7 @@ def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
     """
     linear = body.var.shape[1]
     past = rank[-1]
-    if body.nonlinear.shape[1] > SPARSE_WIDTH and 2 * (body.nonlinear >= 0).sum() < body.nonlinear.size:
+    if len(body.grouped[0]):
         return _sparse_entries(body, rank)
     cols = rank[np.hstack([body.var, body.nonlinear]) if body.nonlinear.shape[1] else body.var]
     vals = np.hstack([body.coef, np.zeros(body.nonlinear.shape)]) if body.nonlinear.shape[1] else body.coef
@@ -136,13 +164,13 @@ def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def _sparse_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The entries of rows padded more than they are filled (grouped sums of different lengths):
-    every (row, column) occurrence as one key, duplicates summed by ``unique``."""
+    """The entries of rows with grouped sums (different numbers of occurrences per row): every
+    (row, column) occurrence as one key, duplicates summed by ``unique``."""
     size, past = len(body.shift), int(rank[-1])
     linear_rows = np.repeat(np.arange(size), body.var.shape[1])
-    nonlinear_rows = np.repeat(np.arange(size), body.nonlinear.shape[1])
+    nonlinear_rows = np.concatenate([np.repeat(np.arange(size), body.nonlinear.shape[1]), body.grouped[0]])
     rows = np.concatenate([linear_rows, nonlinear_rows])
-    cols = rank[np.concatenate([body.var.reshape(-1), body.nonlinear.reshape(-1)])]
+    cols = rank[np.concatenate([body.var.reshape(-1), body.nonlinear.reshape(-1), body.grouped[1]])]
     vals = np.concatenate([body.coef.reshape(-1), np.zeros(nonlinear_rows.size)])
     is_nonlinear = np.arange(len(rows)) >= linear_rows.size
     real = cols != past
@@ -230,8 +258,8 @@ def layout(model: Model) -> Layout:
     fixing = model_fixing(model)
     rows = [_prepare(f.body, fixing) for f in ordered]
     objectives = [_prepare(o.body, fixing) for o in model.objectives]
-    in_cons = _mark([r.nonlinear for r in rows], n)
-    in_objs = _mark([o.nonlinear for o in objectives], n)
+    in_cons = _mark([v for r in rows for v in r.nonlinear_variables()], n)
+    in_objs = _mark([v for o in objectives for v in o.nonlinear_variables()], n)
     used = in_cons | in_objs | _mark([np.where(r.coef != 0, r.var, -1) for r in rows + objectives], n)
     lb, ub, init = model.flat_bounds()
     integer = model.flat_integer()
