@@ -61,32 +61,22 @@ class Network:
     def_max: np.ndarray
 
 
-def _table(path: Path, columns: int) -> np.ndarray:
-    """The whitespace-separated fields of ``path``, one row per line."""
+def _table(path: Path, columns: range, dtype: type) -> np.ndarray:
+    """Fields ``columns`` of every line of ``path``, as ``dtype`` (numbers parsed by numpy's reader)."""
     try:
-        table = np.loadtxt(path, dtype=str, ndmin=2)
-    except ValueError as error:
-        raise ModelError(f"{path}: {error}") from None
-    if table.shape[1] != columns:
-        raise ModelError(f"{path}: {table.shape[1]} fields per line, expected {columns}")
-    return table
-
-
-def _numbers(path: Path, table: np.ndarray, columns: slice) -> np.ndarray:
-    try:
-        return table[:, columns].astype(float)
-    except ValueError as error:
+        return np.loadtxt(path, dtype=dtype, usecols=columns, ndmin=2)
+    except (ValueError, IndexError) as error:
         raise ModelError(f"{path}: {error}") from None
 
 
 def read_network(bus_path: Path, branch_path: Path) -> Network:
     """The buses and branches of one system, branch ends matched to buses by their ids."""
-    bus, branch = _table(bus_path, BUS_COLUMNS), _table(branch_path, BRANCH_COLUMNS)
-    values, lines = _numbers(bus_path, bus, slice(3, 17)), _numbers(branch_path, branch, slice(4, 13))
+    bus, branch = _table(bus_path, range(0, 2), str), _table(branch_path, range(1, 4), str)   # ids, types
+    values, lines = _table(bus_path, range(3, BUS_COLUMNS), float), _table(branch_path, range(4, BRANCH_COLUMNS), float)
     ids = bus[:, 0]
     order = np.argsort(ids)
     ends = []
-    for column in (1, 2):
+    for column in (0, 1):
         position = np.minimum(np.searchsorted(ids, branch[:, column], sorter=order), len(ids) - 1)
         found = order[position]
         unknown = np.flatnonzero(ids[found] != branch[:, column])
@@ -98,7 +88,7 @@ def read_network(bus_path: Path, branch_path: Path) -> Network:
         bus_type=bus[:, 1].astype(int), p_gen=values[:, 2] / 100, q_gen=values[:, 3] / 100,
         q_min=values[:, 4] / 100, q_max=values[:, 5] / 100, p_load=values[:, 6] / 100, q_load=values[:, 7] / 100,
         g_shunt=values[:, 8], b_shunt0=values[:, 9], b_shunt_min=values[:, 10], b_shunt_max=values[:, 11],
-        b_dispatch=values[:, 12], frm=ends[0], to=ends[1], branch_type=branch[:, 3].astype(int),
+        b_dispatch=values[:, 12], frm=ends[0], to=ends[1], branch_type=branch[:, 2].astype(int),
         g=r / (r ** 2 + x ** 2), b=-x / (r ** 2 + x ** 2), c=lines[:, 2],
         def0=-lines[:, 6] * DEGREES, def_min=lines[:, 7] * DEGREES, def_max=lines[:, 8] * DEGREES,
     )

@@ -58,3 +58,17 @@ def test_same_problem_as_pyomo(model: str, size: int, tmp_path: Path) -> None:
     ours_result, pyomo_result = (solve_nl(path, log=open(os.devnull, "w")) for path in (ours_path, pyomo_path))
     assert ours_result.status.word == pyomo_result.status.word == "solved"
     assert ours_result.objective == pytest.approx(pyomo_result.objective, rel=1e-8)
+
+
+def test_opf_data_errors_name_the_file_and_line(tmp_path: Path) -> None:
+    from modelgen.errors import ModelError
+    from modelgen.examples import opf
+
+    bus = "1 0 a 1 0 0 0 0 0 0 0 0 0 0 0 0 1\n2 3 b 1 0 0 0 0 0 0 0 0 0 0 0 0 1\n"
+    (tmp_path / "IEEE2.bus").write_text(bus)
+    (tmp_path / "IEEE2.branch").write_text("1 1 2 0 0.01 0.1 0 1 0 0 0 0 0\n2 1 9 0 0.01 0.1 0 1 0 0 0 0 0\n")
+    with pytest.raises(ModelError, match=r"IEEE2\.branch: line 2: no bus 9 in .*IEEE2\.bus"):
+        opf.build(tmp_path, buses=2)
+    (tmp_path / "IEEE2.bus").write_text(bus.replace(" 0 0 0 0 1\n2", " 0 0 x 0 1\n2"))
+    with pytest.raises(ModelError, match=r"IEEE2\.bus: .*x"):
+        opf.build(tmp_path, buses=2)
