@@ -159,3 +159,23 @@ def test_solved_values_and_duals_of_a_model_with_absent_variables(tmp_path):
     np.testing.assert_array_equal(lower, 0.0)
     again = mg.solve(model, run_dir=tmp_path / "warm", stream=False, warm_start=result)
     assert again.status.word == "solved" and again.iterations <= 2
+
+
+def test_grouped_sum_errors_name_the_problem():
+    m = mg.Model("errors")
+    x = m.var("x", 3)
+    with pytest.raises(ValueError, match="integer group numbers"):
+        mg.sum(x, by=np.array([0.0, 1.0, 1.0]))
+    with pytest.raises(ValueError, match="3 group numbers for an axis of length 4"):
+        mg.sum(m.var("y", 4), by=np.array([0, 1, 1]))
+
+
+def test_a_fixed_value_that_makes_a_term_undefined_is_refused(tmp_path):
+    m = mg.Model("undefined")
+    x = m.var("x", 2, lb=0, init=1.0)
+    y = m.var("y", 2, init=1.0)
+    x.fix(0.0, mask=[True, False])
+    m.subject_to("c", y * mg.log(x) >= -5)
+    with pytest.raises(mg.ModelError, match="not finite at their fixed values"):
+        mg.write_nl(m, tmp_path / "undefined")
+    assert not list(tmp_path.iterdir())
