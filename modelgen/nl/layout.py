@@ -18,6 +18,8 @@ from ..model.family import Affine
 from ..model.model import Model
 from .tokens import Fixing
 
+SORT_SAMPLE = 64  # rows that decide whether one column order sorts a family's rows
+
 
 @dataclass
 class Entries:
@@ -192,6 +194,11 @@ def _sort_rows(cols: np.ndarray, vals: np.ndarray, linear: np.ndarray) -> tuple[
     if cols.shape[0] == 0 or cols.shape[1] < 2:
         return cols, vals, np.broadcast_to(linear, cols.shape)
     first = np.argsort(cols[0], kind="stable")
+    sample = cols[:SORT_SAMPLE, first]
+    if (np.diff(sample, axis=1) < 0).any():   # rows of different orders (random pairs): sort each
+        order = np.argsort(cols, axis=1, kind="stable")
+        return (np.take_along_axis(cols, order, axis=1), np.take_along_axis(vals, order, axis=1),
+                np.take_along_axis(np.broadcast_to(linear, cols.shape), order, axis=1))
     cols, vals = cols[:, first], vals[:, first]
     flags = np.broadcast_to(linear[first], cols.shape)
     unsorted = (np.diff(cols, axis=1) < 0).any(axis=1)

@@ -140,6 +140,9 @@ class _Text(_Entries):
     def _tokens(self, tokens: Stream, row_key: str = "C") -> bytes:
         """One line per token: ``C<row>``, ``o<code>``, ``<count>``, ``v<column>``, ``n<number>``,
         formatted for the whole stream at once (each kind's fields masked to its tokens)."""
+        by_columns = self._uniform_tokens(tokens, row_key)
+        if by_columns is not None:
+            return by_columns
         kind, n = tokens.kind, len(tokens.kind)
         is_var, is_number = kind == VAR, kind == NUMBER
         integers = tokens.integer.copy()
@@ -155,6 +158,32 @@ class _Text(_Entries):
                 labels[is_row] = self.row_labels[tokens.integer[is_row]]
             blocks += [tb.masked(tb.const_block("\t#", n), labels != b""), (tb.Field("s", labels),)]
         return tb.join(blocks + [tb.const_block("\n", n)], n)
+
+    def _uniform_tokens(self, tokens: Stream, row_key: str) -> bytes | None:
+        """The stream formatted by token position when every instance has the same token kinds (most
+        families): one field per position, constant text where every instance has the same token;
+        None when instances differ (grouped sums, folded constants) or comments are written."""
+        n = len(tokens.starts) - 1
+        width = int(tokens.starts[1] - tokens.starts[0]) if n else 0
+        if n < UNIFORM_ROWS_MIN or self.comments or len(tokens.kind) != n * width:
+            return None
+        kind = tokens.kind.reshape(n, width)
+        if not (kind == kind[0]).all():
+            return None
+        integer, number = tokens.integer.reshape(n, width), tokens.number.reshape(n, width)
+        bits = number.view(np.int64)
+        blocks: list[tb.Block] = []
+        for at, k in enumerate(kind[0]):
+            prefix = {ROW: row_key, OP: "o", COUNT: "", VAR: "v", NUMBER: "n"}[int(k)]
+            if k in (OP, COUNT) and (integer[:, at] == integer[0, at]).all():
+                blocks.append(tb.const_block(f"{prefix}{integer[0, at]}\n", n))
+            elif k == NUMBER and (bits[:, at] == bits[0, at]).all():
+                blocks.append(tb.const_block(f"n{tb.number_strings(number[:1, at])[0]}\n", n))
+            else:
+                field = (tb.number_block(number[:, at]) if k == NUMBER else
+                         tb.int_block(self.var_rank[integer[:, at]] if k == VAR else integer[:, at]))
+                blocks += ([tb.const_block(prefix, n)] if prefix else []) + [field, tb.const_block("\n", n)]
+        return tb.join(blocks, n)
 
     def label_dtype(self, tokens: Stream) -> np.dtype:
         widths = [OPERATOR_LABELS.dtype.itemsize, self.var_labels.dtype.itemsize]
