@@ -50,11 +50,15 @@ def number_block(values: np.ndarray) -> Block:
     return (Field("f", np.asarray(values, dtype=np.float64).reshape(-1)),)
 
 
+def fixed_width(strings: np.ndarray) -> np.ndarray:
+    """ASCII strings as fixed-width bytes, as wide as the longest (at least 1)."""
+    strings = np.asarray(strings, dtype=STR).reshape(-1)
+    return strings.astype(f"S{max(1, int(np.strings.str_len(strings).max(initial=0)))}")
+
+
 def text_block(strings: np.ndarray) -> Block:
     """ASCII strings (names in comments)."""
-    strings = np.asarray(strings, dtype=STR).reshape(-1)
-    width = max(1, int(np.strings.str_len(strings).max(initial=0)))
-    return (Field("s", strings.astype(f"S{width}")),)
+    return (Field("s", fixed_width(strings)),)
 
 
 def take(block: Block, index: np.ndarray) -> Block:

@@ -39,12 +39,6 @@ OPERATOR_LABELS = np.array([BY_CODE[c].name.encode("ascii") if c in BY_CODE else
                             for c in range(max(BY_CODE) + 1)])
 
 
-def _labels(names: np.ndarray) -> np.ndarray:
-    """Names as fixed-width bytes, for comments."""
-    names = np.asarray(names, dtype=tb.STR)
-    return names.astype(f"S{max(1, int(np.strings.str_len(names).max(initial=0)))}")
-
-
 @dataclass(frozen=True)
 class NLSuffix:
     """Suffix values sent to the solver: ``values`` in model order over the ``target``'s items.
@@ -131,8 +125,8 @@ class _Text(_Entries):
                  row_labels: np.ndarray | None):
         self.out, self.var_rank = out, var_rank
         self.comments = var_labels is not None
-        self.var_labels = _labels(var_labels) if var_labels is not None else None
-        self.row_labels = _labels(row_labels) if row_labels is not None else None
+        self.var_labels = tb.fixed_width(var_labels) if var_labels is not None else None
+        self.row_labels = tb.fixed_width(row_labels) if row_labels is not None else None
 
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
