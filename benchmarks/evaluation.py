@@ -25,6 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from modelgen.trajectory import SolveOptions, solve_scenario
+
 REPO = Path(__file__).resolve().parents[1]
 DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
 CORPUS = REPO / ".." / "shared" / "nl-corpus"
@@ -66,10 +68,8 @@ def build_baseline(commit: str, folder: Path) -> Path:
 
 def table1_file(name: str, folder: Path) -> Path:
     """The case's ``.nl`` in the paper's setting, as ``modelgen solve NAME --paper`` writes it."""
-    out = folder / name
-    subprocess.run([sys.executable, "-m", "modelgen", "solve", name, "--paper", "--out", str(out), "--no-plots"],
-                   cwd=REPO, check=True, capture_output=True)
-    return out / f"{name}.nl"
+    outcome = solve_scenario(name, SolveOptions(out_dir=folder / name, paper=True))
+    return Path(outcome.files["nl"])
 
 
 def timed(driver: Path, nl: Path, options: list[str], folder: Path) -> dict:

@@ -81,7 +81,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for case in (case for case in CASES if case.scenario in args.cases):
             ours = solve_scenario(case.scenario, SolveOptions(solver_options=MUMPS, out_dir=Path(tmp) / case.scenario,
-                                                              plots=False, comments=False))
+                                                              comments=False))
             if ours.status != "solved":
                 print(f"{case.scenario:16} ours {ours.status}: {ours.message[:80]}", flush=True)
                 continue

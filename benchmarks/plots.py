@@ -45,7 +45,7 @@ def timed_round(args: argparse.Namespace, folder: Path) -> dict[str, float]:
     """Solve (no plots), then the plots stage's parts one by one: their seconds, the solves', and warnings."""
     from modelgen.report import animation, plots  # neither imports matplotlib before its first figure
 
-    result = solve_scenario(build("crossing", n=args.vehicles, seed=args.seed), SolveOptions(plots=False))
+    result = solve_scenario(build("crossing", n=args.vehicles, seed=args.seed), SolveOptions())
     sc, trajs, sep = result.scenario, result.trajectories, result.checks["separation"]
     parts = {"trajectories": lambda: plots.plot_trajectories(sc, trajs, folder / "trajectories.png", sep["pairs"]),
              "relative_motion": lambda: plots.plot_relative_motion(sc, trajs, folder / "relative_motion.png", sep["pairs"]),

@@ -75,7 +75,7 @@ def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
     if folder:
         folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "solver.log", "w") if folder else nullcontext() as log:
-        options = SolveOptions(time_limit=args.timeout, plots=False, comments=False, paper=args.paper,
+        options = SolveOptions(time_limit=args.timeout, comments=False, paper=args.paper,
                                avoidance=args.avoidance, out_dir=folder, log=log,
                                solver_options={"print_timing_statistics": "yes", **parse_options(args.option)})
         try:

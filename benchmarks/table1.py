@@ -157,7 +157,7 @@ def breakdown_line(label: str, parts: list[dict]) -> str:
 
 def main() -> None:
     args = parse_arguments()
-    options = SolveOptions(solver_options=parse_options(args.option), plots=False, paper=args.setting == "paper")
+    options = SolveOptions(solver_options=parse_options(args.option), paper=args.setting == "paper")
     with_stats = bundled_driver()
     extra = [word for option in args.option for word in ("--option", option)] + (["--paper"] if options.paper else [])
     if args.dual_time_bound is not None:

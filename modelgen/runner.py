@@ -3,7 +3,7 @@
 A run is ``solver stub -AMPL key=value ...`` in the ``.nl``'s folder; its answer is the ``.sol`` it
 writes, not its exit status. A run without a new ``.sol`` is an error that says what happened and
 where the files are. What a solver needs beyond the user's options (how to warm start it, which
-option is its own wall-clock limit, defaults for trajectory problems) is a :class:`SolverProfile`:
+option is its own wall-clock limit, whether it reads bound suffixes) is a :class:`SolverProfile`:
 data chosen by the caller, never guessed from the solver's name.
 """
 
@@ -38,78 +38,31 @@ LOG_TAIL_LINES = 15
 
 @dataclass(frozen=True)
 class SolverProfile:
-    """What a kind of solver needs beyond the user's options.
+    """What a kind of solver can do beyond taking the user's options.
 
     ``warm_start_options`` make it start from the given primal-dual point; ``wall_time_option``
     names its own wall-clock limit, so that it stops by itself and returns its last point;
-    ``bound_suffixes`` says it reads ``ipopt_zL_in``/``ipopt_zU_in`` and writes ``..._out``;
-    ``trajectory_options`` are defaults for the trajectory problems (scenario and user options win),
-    and ``rounds_options`` further defaults when their avoidance is solved in rounds;
-    ``retry_options`` are changed options for one more attempt at a trajectory NLP that ended
-    without a solution (status ``failure`` or ``infeasible``, or the iteration limit);
-    ``rounds_warm_options`` are defaults for a round that starts from the previous round's
-    primal-dual point (they win over the other defaults, the scenario's and the user's options win
-    over them).
+    ``bound_suffixes`` says it reads ``ipopt_zL_in``/``ipopt_zU_in`` and writes ``..._out``.
     """
 
     name: str
     warm_start_options: Mapping[str, str] = field(default_factory=dict)
     wall_time_option: str | None = None
     bound_suffixes: bool = False
-    trajectory_options: Mapping[str, str] = field(default_factory=dict)
-    rounds_options: Mapping[str, str] = field(default_factory=dict)
-    retry_options: Mapping[str, str] = field(default_factory=dict)
-    rounds_warm_options: Mapping[str, str] = field(default_factory=dict)
 
 
 # Start at the given point and multipliers with a barrier parameter below the default tolerance and
-# tiny pushes off the bounds: a point that was optimal stays so, and is confirmed in a few iterations
-# (Table I: 169, 32, 57 iterations cold, 2, 2, 1 warm). Ipopt 3.11 pushes the slacks of inequality
-# rows by bound_push and bound_frac even in a warm start, and relaxes every bound by
-# bound_relax_factor: at Table I case 2's active pair rows (multipliers of 1.2e4) the default 1e-2
-# push made the starting complementarity 120 and the 1e-8 relaxation 1.2e-4 (7, 25, 4 iterations
-# warm); without both it is 1.2e-6.
+# tiny pushes off the bounds, so that a point that was optimal stays so and is confirmed in a few
+# iterations. Ipopt 3.11 pushes the slacks of inequality rows by bound_push and bound_frac even in a
+# warm start, and relaxes every bound by bound_relax_factor, so both are turned off too.
 _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_start_bound_push": "1e-10",
                      "warm_start_mult_bound_push": "1e-10", "bound_push": "1e-10", "bound_frac": "1e-10",
                      "bound_relax_factor": "0"}
-# Avoidance in rounds: the adaptive barrier update converges where the monotone one stalls on
-# large encounters with explicit evaluation states (a ring of 8: 3000 iterations without a
-# solution, 119 + 22 with it). The refined rounds of large encounters end in a tail where the
-# barrier parameter is at its floor and the objective moves in the eighth digit while the dual
-# infeasibility stays at 1e-6 to 3e-5 (a ring of 20: 3000 iterations in its second round), with
-# MUMPS as with ldlt, and single iterates jump back to constraint violations of 1e-5. So a round
-# stops at a scaled error of 1e-5 with constraint violation and complementarity of 1e-6, the first
-# time an iterate gets there (crossing traffic of 100, seeds 0-2: 368, 317 and 326 iterations in all
-# rounds, where ten acceptable iterations in a row at 1e-4 took 480, 376 and 368), and failing that
-# at Ipopt's acceptable level, held for 10 iterations. The separation is certified on the result
-# anyway (straight segments, certificates and the polynomials), not taken from the solver.
-_ROUNDS = {"mu_strategy": "adaptive", "tol": "1e-5", "constr_viol_tol": "1e-6", "compl_inf_tol": "1e-6",
-           "acceptable_tol": "1e-4", "acceptable_iter": "10", "acceptable_constr_viol_tol": "1e-6",
-           "acceptable_compl_inf_tol": "1e-6"}
-# A round after the first starts from the previous round's primal-dual point (its new rows with zero
-# multipliers). The driver's ldlt then orders by METIS: with its AMD order the warm-started
-# factorizations crawl (crossing traffic of 50: 58 s for 24 iterations against 0.9 s). Small pushes
-# keep the point where it was; mu_init serves the monotone retry (the adaptive update chooses its own).
-# That point is not optimal for the new NLP, so slacks and bounds are treated as in a cold start
-# (Ipopt's defaults): without the relaxation, crossing traffic of 100 took 362, 359 and 338
-# iterations over seeds 0-2 (327, 324, 342 with it) and a ring of 30 719 (649).
-_ROUNDS_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_mult_bound_push": "1e-6",
-                "bound_push": "1e-2", "bound_frac": "1e-2", "bound_relax_factor": "1e-8"}
 PROFILES: dict[str, SolverProfile] = {
-    # The bundled driver (solver_bin/README.md). Its sparse LDL^T is the trajectory default: on these
-    # KKT systems MUMPS spends most of its time in per-call overhead. A round that ends without a
-    # solution is retried with the monotone barrier update (a ring of 4 ended in a too small search
-    # direction) and ldlt's METIS order: the five of 2,000 random encounters that the monotone
-    # update alone left unsolved (failed restoration phases, too small directions, a stall at the
-    # iteration limit) came after the AMD order had spent its re-orders, pivots kept cancelling and
-    # Ipopt regularized at each; each solves with the METIS order's maximum matching. The AMD order
-    # stays the first choice: it solves Table I in fewer iterations (case 3: 64 against 84).
-    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, {"linear_solver": "ldlt"},
-                             _ROUNDS, {"mu_strategy": "monotone", "ldlt_ordering": "metis"},
-                             {**_ROUNDS_WARM, "ldlt_ordering": "metis"}),
+    # The bundled driver (solver_bin/README.md): Ipopt with its own wall-time limit.
+    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
-    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True, {}, _ROUNDS, {"mu_strategy": "monotone"},
-                           _ROUNDS_WARM),
+    "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True),
     # Any other AMPL solver: nothing is added to the user's options.
     "generic": SolverProfile("generic"),
 }

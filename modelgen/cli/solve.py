@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from modelgen import solvers
+from modelgen.report.figures import ScenarioFigures
 from modelgen.runner import STOP_GRACE_S
 from modelgen.trajectory import problem, scenario
 from modelgen.trajectory.nodes import NODE_FAMILIES
@@ -84,8 +85,8 @@ def options_from(args: argparse.Namespace, out: Path, console: SolveConsole | No
     else to ``console``'s progress line when there is one."""
     solver_log = sys.stdout if args.log else (console.solver_log() if console else None)
     return SolveOptions(solver=args.solver, solver_options=solvers.parse_options(args.option),
-                        time_limit=args.timeout, stop_grace=args.stop_grace, out_dir=out, plots=not args.no_plots,
-                        gif=args.gif, binary=args.binary, comments=not args.binary,
+                        time_limit=args.timeout, stop_grace=args.stop_grace, out_dir=out,
+                        figures=None if args.no_plots else ScenarioFigures(gif=args.gif), binary=args.binary, comments=not args.binary,
                         log=solver_log,
                         avoidance=args.avoidance, refine=args.refine, paper=args.paper)
 

@@ -43,6 +43,7 @@ def run_command(args: argparse.Namespace) -> int:
     from modelgen.cli import ctrl_c_after_imports
 
     with ctrl_c_after_imports():
+        from modelgen.report.sweep import summary_table
         from modelgen.sweep import JOURNAL, SOLVED, run_sweep
 
     try:
@@ -55,6 +56,6 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"\nmodelgen: interrupted; the cases done are in {args.out / JOURNAL}, run again to resume",
               file=sys.stderr)
         return 130
-    print(summary.table())
+    print(summary_table(summary))
     print(f"summary: {summary.files['summary']}, report: {summary.files['report']}")
     return 0 if all(case["status"] in SOLVED for case in summary.cases) else 1

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .. import solvers
 from ..report import table1
+from ..report.figures import ScenarioFigures
 from ..runner import STOP_GRACE_S
 from ..trajectory.pipeline import SolveOptions, solve_scenario
 from .solve import stage_printer
@@ -40,7 +41,7 @@ def run_command(args: argparse.Namespace) -> int:
     for number, case in enumerate(cases, start=1):
         print(f"== case {number}/{len(cases)}: {case.label} ({case.scenario})", flush=True)
         common = {"solver": args.solver, "solver_options": options, "time_limit": args.timeout,
-                  "stop_grace": STOP_GRACE_S, "plots": not args.no_plots}
+                  "stop_grace": STOP_GRACE_S, "figures": None if args.no_plots else ScenarioFigures()}
         paper = solve_scenario(case.scenario, SolveOptions(out_dir=args.out / case.scenario, paper=True, **common),
                                stage_printer())
         default = solve_scenario(case.scenario, SolveOptions(out_dir=args.out / case.scenario / "default", **common),

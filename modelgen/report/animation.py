@@ -5,7 +5,7 @@ Both draw the frames of :func:`frame_data`: every vehicle's x–y position on th
 polynomials (the interpolant the checks use) at equally spaced times over the whole encounter,
 its separation disk (half the separation, so that two disks overlap exactly when a pair is closer
 than the separation), obstacles while they exist (moving ones moving), the pairs closer than the
-separation (in :data:`~modelgen.report.palette.TOO_CLOSE`, a colour no vehicle has), and the
+separation (in :data:`~modelgen.report.drawing.TOO_CLOSE`, a colour no vehicle has), and the
 minimum pairwise separation ratio against time.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.report.palette import TOO_CLOSE, vehicle_colours
+from modelgen.report.drawing import TOO_CLOSE, obstacle_patch, pyplot, scene_unit, vehicle_colours
 from modelgen.templating import render_template
 from modelgen.trajectory.checks import zone_shape
 from modelgen.trajectory.scenario import ObstacleSpec, Scenario
@@ -269,8 +269,6 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
     from matplotlib.patches import Circle
     from PIL import Image
 
-    from modelgen.report.plots import _obstacle_patch, _pyplot, _unit
-
     class CanvasWriter(PillowWriter):
         """The Pillow writer, grabbing the canvas as blitted instead of redrawing the whole figure, and
         quantizing each frame by octree (Pillow's default median cut takes 0.1 s a frame)."""
@@ -280,16 +278,16 @@ def write_gif(scenario: Scenario, trajs: list[Trajectory], folder: Path, frames:
             image = Image.frombuffer("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba()), "raw", "RGBA", 0, 1)
             self._frames.append(image.convert("RGB").quantize(255, method=Image.Quantize.FASTOCTREE))
 
-    plt = _pyplot()
+    plt = pyplot()
     data = frame_data(scenario, trajs, frames)
-    k, unit = _unit(scenario, trajs)
+    k, unit = scene_unit(scenario, trajs)
     sep = scenario.separation
     x, y, width, height = _view(data.positions, sep.distance / 2 if sep else 0.0)
     has_chart = sep is not None and bool(np.isfinite(data.ratio).any())
     fig = plt.figure(figsize=(8, 6), dpi=100)
     ax = fig.add_axes((0.09, 0.33, 0.88, 0.6) if has_chart else (0.09, 0.08, 0.88, 0.85))
     palette = vehicle_colours(len(trajs))
-    obstacles = [(obs, ax.add_patch(_obstacle_patch(obs, k, plt))) for obs in scenario.obstacles
+    obstacles = [(obs, ax.add_patch(obstacle_patch(obs, k, plt))) for obs in scenario.obstacles
                  if {"x", "y"} <= set(obs.axes)]
     centres = [np.asarray(patch.center if isinstance(patch, Circle) else patch.get_xy()) for _, patch in obstacles]
     markers, disks = [], []

@@ -17,8 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from modelgen.errors import PlotsUnavailable
-from modelgen.report.palette import TOO_CLOSE, vehicle_colours
+from modelgen.report.drawing import TOO_CLOSE, obstacle_patch, pyplot, save_figure, scene_unit, vehicle_colours
 from modelgen.trajectory.checks import obstacle_shape
 from modelgen.trajectory.polar import Ball
 from modelgen.trajectory.scenario import ObstacleSpec, Scenario
@@ -27,57 +26,18 @@ from modelgen.trajectory.solution import Trajectory
 RELATIVE_MOTION_PAIRS = 12  # most panels of the relative-motion figure (the closest pairs when there are more)
 ZONE_PAIRS = RELATIVE_MOTION_PAIRS  # most pairs whose zones the paths figure draws (the same closest pairs)
 LEGEND_VEHICLES = 12  # the paths figure names each vehicle in its legend up to this many
-INSTALL_HINT = "matplotlib is needed for the figures: pip install 'modelgen[plots]' (bash setup.sh installs it)"
-
-
-def _pyplot() -> Any:
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:
-        raise PlotsUnavailable(INSTALL_HINT) from exc
-    return plt
-
-
-def _save(plt: Any, fig: Any, path: Path) -> Path:
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def _unit(scenario: Scenario, trajs: list[Trajectory]) -> tuple[float, str]:
-    """Plot in km when the scene is larger than 20 km."""
-    extent = max(np.ptp(tr.X[tr.axis_rows(("x", "y"))], axis=1).max() for tr in trajs)
-    return (1000.0, "km") if extent > 20_000 else (1.0, "m")
-
-
-def _obstacle_patch(obs: ObstacleSpec, k: float, plt: Any) -> Any:
-    """The obstacle's footprint at t = 0 (a moving one also gets its centre's track, drawn separately)."""
-    xy = [obs.axes.index("x"), obs.axes.index("y")]
-    centre = obs.center[xy] / k
-    label = obs.name + (f"  (t ∈ [{obs.time[0]:g}, {obs.time[1]:g}] s)" if obs.time else "  (permanent)")
-    style = dict(alpha=0.35 if obs.time is None else 0.2, hatch=None if obs.time is None else "//",
-                 facecolor="grey", edgecolor="k", label=label)
-    if obs.shape == "box":
-        half = obs.size[xy] / k
-        return plt.Rectangle(centre - half, *(2 * half), **style)
-    if obs.shape in ("disk", "ball"):
-        return plt.Circle(centre, obs.size[0] / k, **style)
-    return plt.Polygon((obs.size - obs.center)[:, xy] / k + centre, closed=True, **style)
 
 
 def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
                       closest: dict[str, dict[str, float]] | None = None) -> Path:
     """X–Y projection: polynomial paths, straight segments, evaluation points, obstacles, zones."""
-    plt = _pyplot()
-    k, unit = _unit(scenario, trajs)
+    plt = pyplot()
+    k, unit = scene_unit(scenario, trajs)
     fig, ax = plt.subplots(figsize=(7, 6), layout="constrained")
     horizon = (min(tr.t0 for tr in trajs), max(tr.tf for tr in trajs))
     for obs in scenario.obstacles:
         if {"x", "y"} <= set(obs.axes):
-            ax.add_patch(_obstacle_patch(obs, k, plt))
+            ax.add_patch(obstacle_patch(obs, k, plt))
             if np.any(obs.velocity != 0):
                 t = np.array(obs.time or horizon)
                 xy = [obs.axes.index("x"), obs.axes.index("y")]
@@ -104,7 +64,7 @@ def plot_trajectories(scenario: Scenario, trajs: list[Trajectory], path: Path,
     if obstacles or named:
         ax.legend(handles=obstacles + named, fontsize=7, loc="best")
     ax.grid(alpha=0.3)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def _draw_paths(ax: Any, trajs: list[Trajectory], k: float) -> list[Any]:
@@ -168,7 +128,7 @@ def closest_pairs(trajs: list[Trajectory], closest: dict[str, dict[str, float]] 
 def plot_relative_motion(scenario: Scenario, trajs: list[Trajectory], path: Path,
                          closest: dict[str, dict[str, float]] | None = None) -> Path:
     """``relative_motion.png``: the figure of :func:`relative_motion_figure`."""
-    return _save(_pyplot(), relative_motion_figure(scenario, trajs, closest), path)
+    return save_figure(pyplot(), relative_motion_figure(scenario, trajs, closest), path)
 
 
 def relative_motion_figure(scenario: Scenario, trajs: list[Trajectory],
@@ -176,7 +136,7 @@ def relative_motion_figure(scenario: Scenario, trajs: list[Trajectory],
     """``r(b) − r(a)`` for each pair while both exist (the closest ones when there are many), with the
     exclusion region of the zone, in a grid of at most three panels a row under the overall title,
     and one legend for all panels."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.ticker import MaxNLocator
 
     sep = scenario.separation
@@ -214,8 +174,8 @@ def relative_motion_figure(scenario: Scenario, trajs: list[Trajectory],
 
 def plot_x_time(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path:
     """x against time, with the space–time region of every obstacle that has a time window."""
-    plt = _pyplot()
-    k, unit = _unit(scenario, trajs)
+    plt = pyplot()
+    k, unit = scene_unit(scenario, trajs)
     fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
     for obs in scenario.obstacles:
         if obs.time is None or "x" not in obs.axes:
@@ -236,7 +196,7 @@ def plot_x_time(scenario: Scenario, trajs: list[Trajectory], path: Path) -> Path
     ax.set_title(f"{scenario.name}: x against time (o: evaluation points)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return _save(plt, fig, path)
+    return save_figure(plt, fig, path)
 
 
 def write_figures(scenario: Scenario, trajs: list[Trajectory], folder: Path,

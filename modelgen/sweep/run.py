@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from modelgen.errors import ModelgenError
+from modelgen.report.figures import ScenarioFigures
 from modelgen.report.sweep import write_summary
 from modelgen.runner import STOP_GRACE_S
 from modelgen.sweep.spec import Case, load_cases
@@ -54,7 +55,7 @@ class Settings:
     def options(self, folder: Path) -> SolveOptions:
         return SolveOptions(solver=self.solver, solver_options=dict(self.solver_options), profile=self.profile,
                             time_limit=self.timeout, stop_grace=self.stop_grace, out_dir=folder,
-                            plots=self.keep_files, comments=self.keep_files)
+                            figures=ScenarioFigures() if self.keep_files else None, comments=self.keep_files)
 
     @property
     def hard_limit(self) -> float | None:

@@ -1,4 +1,7 @@
-"""What the records of a sweep add up to: which cases succeeded, totals, success by parameter, the terminal table."""
+"""What the records of a sweep add up to, as data: which cases succeeded, totals, success by parameter.
+
+``modelgen.report.sweep`` renders it (the terminal table, ``report.html``).
+"""
 from __future__ import annotations
 
 import json
@@ -31,39 +34,17 @@ class SweepSummary:
     by_parameter: dict[str, list[dict[str, Any]]]
     run: dict[str, Any]
     files: dict[str, str] = field(default_factory=dict)
+    poly_threshold: float = POLY_THRESHOLD
 
     def to_json(self) -> dict[str, Any]:
         """The content of ``sweep.json``."""
         return {"cases": self.cases, "totals": self.totals, "by_parameter": self.by_parameter, "run": self.run}
 
-    def table(self) -> str:
-        """The summary as fixed-width text for the terminal."""
-        t = self.totals
-        lines = [f"cases {t['cases']}: {t['succeeded']} solved and separated ({percent(t['success_rate'])}), "
-                 f"{t['failed']} failed",
-                 "status: " + ", ".join(f"{status} {count}" for status, count in t["statuses"].items())]
-        for label, key in (("time per case (s)", "wall_time_s"), ("solver time (s)", "solver_time_s")):
-            p = t["percentiles"][key]
-            if p:
-                lines.append(f"{label:<18} " + "  ".join(f"{name} {value:.3f}" for name, value in p.items()))
-        worst = t["worst_separation"]
-        for kind in ("straight", "poly"):
-            if worst[kind]:
-                lines.append(f"worst separation ({kind}): {worst[kind]['ratio']:.4f} ({worst[kind]['name']})")
-        for parameter, rows in self.by_parameter.items():
-            lines.append(f"success by {parameter}:")
-            lines += [f"  {str(row['value']):<16} {row['succeeded']:>5}/{row['cases']:<5} {percent(row['rate'])}"
-                      for row in rows]
-        failed = [c for c in self.cases if c["status"] not in SOLVED]
-        if failed:
-            lines.append("failed cases:")
-            lines += [f"  {c['name']:<32} {c['status']:<10} {first_line(c.get('message'))}" for c in failed[:20]]
-            if len(failed) > 20:
-                lines.append(f"  ... and {len(failed) - 20} more (sweep.json)")
-        lines.append(f"this run: {self.run['ran']} case(s) in {self.run['elapsed_s']:.1f} s on "
-                     f"{self.run['workers']} worker(s)" + (f", {self.run['cases_per_s']:.2f} cases/s"
-                                                           if self.run["cases_per_s"] else ""))
-        return "\n".join(lines)
+    @property
+    def failed_cases(self) -> list[dict[str, Any]]:
+        """The records of the cases that were not solved."""
+        return [c for c in self.cases if c["status"] not in SOLVED]
+
 
 def summarise(cases: Sequence[Case], records: Mapping[str, dict[str, Any]], run: dict[str, Any]) -> SweepSummary:
     """Totals and success by parameter over the spec's cases that have a record."""
@@ -117,13 +98,3 @@ def _by_parameter(rows: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]
 def _order(item: tuple[str, list[bool]]) -> tuple[int, Any]:
     value = json.loads(item[0])
     return (0, value) if isinstance(value, (int, float)) and not isinstance(value, bool) else (1, item[0])
-
-
-def percent(rate: float | None) -> str:
-    """A rate as a percentage, for the terminal table and the report; ``–`` when there is none."""
-    return "–" if rate is None else f"{100 * rate:.1f}%"
-
-
-def first_line(text: str | None) -> str:
-    """The first line of a message, at most 100 characters, for the lists of failed cases."""
-    return (text or "").strip().splitlines()[0][:100] if (text or "").strip() else ""

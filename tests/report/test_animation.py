@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from modelgen.report import animation, palette
+from modelgen.report import animation, drawing
 from modelgen.scenarios.generators import build
 from modelgen.trajectory import SolveOptions, solve_scenario
 from modelgen.trajectory.pipeline import initial_guesses
@@ -17,12 +17,12 @@ from modelgen.trajectory.pipeline import initial_guesses
 
 @pytest.fixture(scope="module")
 def case2():
-    return solve_scenario("table1_case2", SolveOptions(plots=False))
+    return solve_scenario("table1_case2", SolveOptions())
 
 
 @pytest.fixture(scope="module")
 def fig3():
-    return solve_scenario("fig3_obstacles", SolveOptions(plots=False))
+    return solve_scenario("fig3_obstacles", SolveOptions())
 
 
 def page_data(path) -> dict:
@@ -95,10 +95,10 @@ def lab(colour: str) -> np.ndarray:
 @pytest.mark.parametrize("count", [1, 4, 10, 11, 50, 100, 400])
 def test_no_vehicle_has_the_too_close_colour(count):
     """Every vehicle colour is far from the too-close red (CIE76 distance over 35; the old a1, #b62020, was 27)."""
-    colours = palette.vehicle_colours(count)
+    colours = drawing.vehicle_colours(count)
     assert len(colours) == count and all(re.fullmatch(r"#[0-9a-f]{6}", c) for c in colours)
     assert len(set(colours)) == count or count > 100  # hues a golden angle apart repeat in 8 bits beyond
-    assert min(np.linalg.norm(lab(c) - lab(palette.TOO_CLOSE)) for c in colours) > 35
+    assert min(np.linalg.norm(lab(c) - lab(drawing.TOO_CLOSE)) for c in colours) > 35
 
 
 @pytest.fixture(scope="module")

@@ -128,7 +128,7 @@ def report(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def case2_page(tmp_path_factory):
-    outcome = solve_scenario("table1_case2", SolveOptions(plots=False))
+    outcome = solve_scenario("table1_case2", SolveOptions())
     path = animation.write_animation(outcome.scenario, outcome.trajectories, tmp_path_factory.mktemp("case2"),
                                      outcome.checks["separation"])
     return outcome, path

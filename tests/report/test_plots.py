@@ -7,7 +7,7 @@ import warnings
 import pytest
 from PIL import Image
 
-from modelgen.report import plots
+from modelgen.report import drawing, plots
 from modelgen.scenarios.generators import build
 from modelgen.trajectory import SolveOptions, solve_scenario
 
@@ -17,7 +17,7 @@ pytest.importorskip("matplotlib")
 @functools.lru_cache(maxsize=None)
 def _solved(name: str):
     scenario = build("crossing", n=100, seed=0) if name == "crossing_100" else name
-    return solve_scenario(scenario, SolveOptions(plots=False))
+    return solve_scenario(scenario, SolveOptions())
 
 
 @pytest.fixture(scope="module", params=["table1_case3", "fig3_obstacles", "crossing_100"])
@@ -56,4 +56,4 @@ def test_overall_title_is_clear_of_the_panels(solved_pairs):
         assert ax.get_tightbbox(renderer).y1 < title.y0
     legend = fig.legends[0].get_window_extent(renderer)
     assert all(ax.get_tightbbox(renderer).y0 > legend.y1 for ax in visible)
-    plots._pyplot().close(fig)
+    drawing.pyplot().close(fig)

@@ -27,7 +27,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_stages_are_reported_once_each_in_order_and_the_result_matches_results_json(tmp_path):
     seen = []
-    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True),
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, paper=True),
                              lambda stage, message, seconds: seen.append((stage, message, seconds)))
     assert [s for s, _, _ in seen] == [s for s in STAGES if s != "plots"]
     assert all(seconds >= 0 and message for _, message, seconds in seen)
@@ -41,7 +41,7 @@ def test_stages_are_reported_once_each_in_order_and_the_result_matches_results_j
 
 
 def test_a_temporary_folder_is_removed_and_no_files_are_claimed():
-    outcome = solve_scenario("table1_case1", SolveOptions(plots=False))
+    outcome = solve_scenario("table1_case1", SolveOptions())
     assert outcome.status == "solved" and outcome.files == {}
 
 
@@ -51,7 +51,7 @@ def test_the_written_nl_is_never_parsed_again(monkeypatch, tmp_path):
 
     monkeypatch.setattr(reader, "read_nl", refuse)
     monkeypatch.setattr(solvers, "read_nl", refuse)
-    outcome = solve_scenario("table1_case2", SolveOptions(out_dir=tmp_path, plots=False))
+    outcome = solve_scenario("table1_case2", SolveOptions(out_dir=tmp_path))
     monkeypatch.undo()
     assert outcome.status == "solved"
     from_file = solvers.objective_at(reader.read_nl(tmp_path / "table1_case2.nl"), outcome.result.sol)
@@ -63,7 +63,7 @@ def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(t
     monkeypatch.setattr(pipeline, "LIMIT_MARGIN_S", 10.0)
     ring = generators.build("ring", n=12)   # every interval pair, one solve: about 25 s in the solver
     start = time.perf_counter()
-    solve_scenario(ring, SolveOptions(plots=False, comments=False, paper=True, solver_options={"max_iter": 0}))
+    solve_scenario(ring, SolveOptions(comments=False, paper=True, solver_options={"max_iter": 0}))
     limit = 2 * (time.perf_counter() - start) + 1.0   # past the build and write, well before the optimum
     options = SolveOptions(out_dir=tmp_path, time_limit=limit, comments=False, paper=True)
     outcome = solve_scenario(ring, options)
@@ -76,7 +76,7 @@ def test_a_limit_in_the_solver_leaves_results_json_with_the_last_point_checked(t
 
 
 def test_the_iteration_limit_is_retried_with_the_profiles_other_options_and_reported_as_such(tmp_path):
-    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True,
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, paper=True,
                                                           solver_options={"max_iter": 3}))
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and written["solve_result_num"] == 400
@@ -87,7 +87,7 @@ def test_the_iteration_limit_is_retried_with_the_profiles_other_options_and_repo
 
 @pytest.mark.parametrize("limit, code", [("max_cpu_time", 401), ("max_wall_time", 402)])
 def test_a_limit_the_solver_was_given_by_the_user_is_the_solvers_not_the_cases(tmp_path, limit, code):
-    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, paper=True,
+    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, paper=True,
                                                 solver_options={limit: 1e-9}))
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and written["solve_result_num"] == code
@@ -101,13 +101,13 @@ def test_encounters_whose_first_attempt_ends_without_a_solution_are_solved_by_th
     infeasibility of 0.06), in a failed restoration phase (416, 818), and the monotone update alone
     does not rescue them; with ldlt's METIS order the retry does."""
     outcome = solve_scenario(generators.build("random", seed=seed, initial=initial),
-                             SolveOptions(plots=False, comments=False))
+                             SolveOptions(comments=False))
     assert outcome.status == "solved" and outcome.limit is None
     assert outcome.checks["separation"]["min_ratio_poly"] >= 0.99
 
 
 def test_a_limit_before_the_solve_says_there_is_no_point(tmp_path):
-    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, time_limit=0.0))
+    solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, time_limit=0.0))
     written = json.loads((tmp_path / "results.json").read_text())
     assert written["status"] == "limit" and not written["has_point"]
     assert written["limit"]["stage"] == "initial"
@@ -122,7 +122,7 @@ def test_a_python_stage_past_the_limit_is_interrupted(monkeypatch, tmp_path):
 
     monkeypatch.setattr(problem, "build", slow_build)
     start = time.perf_counter()
-    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, plots=False, time_limit=0.5, stop_grace=0.5))
+    outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, time_limit=0.5, stop_grace=0.5))
     assert time.perf_counter() - start < 0.5 + pipeline.LIMIT_MARGIN_S + 1.0
     assert outcome.status == "limit" and outcome.limit["stage"] == "build"   # the limit struck inside it
     assert json.loads((tmp_path / "results.json").read_text())["status"] == "limit"
@@ -204,7 +204,7 @@ def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
 
     sc = schema.load("table1_case2")
     sc = replace(sc, avoidance=replace(sc.avoidance, initial_margin=1e-9, margin=1e-9))
-    outcome = solve_scenario(sc, SolveOptions(out_dir=tmp_path, plots=False, refine=False))
+    outcome = solve_scenario(sc, SolveOptions(out_dir=tmp_path, refine=False))
     rounds = outcome.to_json()["rounds"]
     assert rounds[0]["pairs_in_nlp"] == 0 and len(rounds) >= 2
     assert rounds[-1]["pairs_in_nlp"] > 0

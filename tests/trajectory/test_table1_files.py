@@ -106,7 +106,7 @@ def test_a_failed_refinement_keeps_the_reported_answer_under_the_case_name(tmp_p
     """The double-integrator case 3 cannot keep 10 m between its polynomials (a4 starts at rest 14 m ahead
     of a1), so its second refined NLP is infeasible and the answer from before refinement is reported:
     `NAME.nl` / `.sol` / `.log` are that answer's, the failed attempt's are `roundN-refined.*`."""
-    outcome = solve_scenario("table1_double_integrator_case3", SolveOptions(out_dir=tmp_path, plots=False))
+    outcome = solve_scenario("table1_double_integrator_case3", SolveOptions(out_dir=tmp_path))
     assert outcome.status == "solved_doubtful" and outcome.refinement_note
     name = "table1_double_integrator_case3"
     kept_nl, kept_sol = tmp_path / f"{name}.nl", tmp_path / f"{name}.sol"
