@@ -115,8 +115,10 @@ class Result:
     Values the solver did not return are NaN. ``x_flat`` and ``duals_flat`` are in the model's
     flat order (in ``.nl`` order for :func:`~modelgen.solvers.solve_nl`, which has no model).
     ``times`` holds wall seconds of ``build`` (None unless ``solve`` built the model), ``write``,
-    ``solve`` and ``read``. A Result can be given as ``warm_start=`` to the next solve: primals,
-    duals and bound multipliers.
+    ``solve`` and ``read``. ``stats`` holds the solver's statistics file when its profile names one
+    (the bundled driver's ``--stats``: iterations, evaluation and linear-algebra seconds, factor
+    sizes), else None. A Result can be given as ``warm_start=`` to the next solve: primals, duals
+    and bound multipliers.
     """
 
     status: Status
@@ -138,6 +140,7 @@ class Result:
     var_perm: np.ndarray | None = None
     con_perm: np.ndarray | None = None
     absent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    stats: dict[str, Any] | None = None
 
     def value(self, var: Any) -> np.ndarray:
         """Values of a VarArray (or of the variable array with that name), shaped like it."""

@@ -42,13 +42,16 @@ class SolverProfile:
 
     ``warm_start_options`` make it start from the given primal-dual point; ``wall_time_option``
     names its own wall-clock limit, so that it stops by itself and returns its last point;
-    ``bound_suffixes`` says it reads ``ipopt_zL_in``/``ipopt_zU_in`` and writes ``..._out``.
+    ``bound_suffixes`` says it reads ``ipopt_zL_in``/``ipopt_zU_in`` and writes ``..._out``;
+    ``stats_option`` names its command-line flag that writes the run's statistics as JSON
+    (``--stats=FILE``: iterations, evaluation and linear-algebra seconds, factor sizes).
     """
 
     name: str
     warm_start_options: Mapping[str, str] = field(default_factory=dict)
     wall_time_option: str | None = None
     bound_suffixes: bool = False
+    stats_option: str | None = None
 
 
 # Start at the given point and multipliers with a barrier parameter below the default tolerance and
@@ -60,7 +63,7 @@ _IPOPT_WARM_START = {"warm_start_init_point": "yes", "mu_init": "1e-09", "warm_s
                      "bound_relax_factor": "0"}
 PROFILES: dict[str, SolverProfile] = {
     # The bundled driver (solver_bin/README.md): Ipopt with its own wall-time limit.
-    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True),
+    "bundled": SolverProfile("bundled", _IPOPT_WARM_START, "max_wall_time", True, "--stats"),
     # Ipopt's own AMPL driver (ASL): same warm start and suffixes, no wall-time option before 3.14.
     "ipopt": SolverProfile("ipopt", _IPOPT_WARM_START, None, True),
     # Any other AMPL solver: nothing is added to the user's options.

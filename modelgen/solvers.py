@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import re
 import shutil
@@ -126,14 +127,42 @@ def solve_written(model: Any, nlmap: NLMap, solver: Path, options: Mapping[str, 
     arguments, hard_limit = solver_arguments(profile, options, timeout, warm_start, stop_grace)
     log = sys.stdout if stream is True else (stream or None)
     stub = _stub_of(nlmap.nl_path)
-    run = _run_keeping_log(nlmap.nl_path, solver, arguments, hard_limit, log, stub, stop_grace)
-    start = time.perf_counter()
-    sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
-    result = from_sol(run, sol, solver, None, {}, nlmap.var_perm, nlmap.con_perm, nlmap.absent, nlmap.absent_values,
-                      variables=nlmap.variables, constraints=nlmap.constraints)
-    result.objective = model_objective(model, sol, result.x_flat)
+    stats_path = _stats_request(profile, arguments, stub)
+    try:
+        run = _run_keeping_log(nlmap.nl_path, solver, arguments, hard_limit, log, stub, stop_grace)
+        start = time.perf_counter()
+        sol = read_run_sol(run, nlmap.n_vars, nlmap.n_cons)
+        result = from_sol(run, sol, solver, None, {}, nlmap.var_perm, nlmap.con_perm, nlmap.absent,
+                          nlmap.absent_values, variables=nlmap.variables, constraints=nlmap.constraints)
+        result.objective = model_objective(model, sol, result.x_flat)
+        result.stats = _read_stats(stats_path)
+    finally:
+        if stats_path is not None:
+            stats_path.unlink(missing_ok=True)
     result.times = {"solve": run.wall_s, "read": time.perf_counter() - start}
     return result
+
+
+def _stats_request(profile: SolverProfile, arguments: list[str], stub: Path) -> Path | None:
+    """Ask a solver whose profile names a statistics flag for its statistics file (unless the caller
+    already did): the path it will write, added to ``arguments``."""
+    flag = profile.stats_option
+    if flag is None or any(text.partition("=")[0] == flag for text in arguments):
+        return None
+    path = stub.with_name(stub.name + ".stats.json")
+    path.unlink(missing_ok=True)
+    arguments.append(f"{flag}={path}")
+    return path
+
+
+def _read_stats(path: Path | None) -> dict[str, Any] | None:
+    """The solver's statistics, when it wrote them (a run stopped early may not)."""
+    if path is None:
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def _stub_of(nl_path: Path) -> Path:

@@ -33,10 +33,10 @@ from modelgen.trajectory.round_loop import (Answer, RoundLog, RoundPlan, SolverS
 from modelgen.trajectory.scenario import Scenario, load
 from modelgen.trajectory.solution import Trajectory
 from modelgen.trajectory.stage_clock import StageCallback, StageClock, TimeLimitReached
-from modelgen.trajectory.stage_lines import checks_line, initial_line, load_line
+from modelgen.trajectory.stage_lines import certify_line, checks_line, initial_line, load_line
 
-STAGES = ("load", "initial", "build", "write", "solve", "read", "checks", "plots")
-ROUND_STAGES = ("build", "write", "solve", "read")
+STAGES = ("load", "initial", "build", "write", "solve", "read", "certify", "refine", "checks", "plots")
+ROUND_STAGES = ("build", "write", "solve", "read", "certify", "refine")
 LIMIT_MARGIN_S = 2.0
 FigureWriter = Callable[[Scenario, list[Trajectory], "dict[str, Any] | None", Path], dict[str, str]]
 
@@ -178,7 +178,7 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     run_rounds(clock, sc, plan.rounds, guesses, solver, files, so_far.log)
     answer = so_far.answer = settle(clock, so_far.log, files)
     so_far.files.update(answer.rejected_files)
-    so_far.certification = _certification(plan, answer)
+    so_far.certification = _certification(clock, plan, answer)
     trajs = answer.round.trajectories
     if not trajs:
         clock.report("checks", "skipped (no point to check)", 0.0)
@@ -194,14 +194,15 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     so_far.files.update(figures)
 
 
-def _certification(plan: Plan, answer: Answer) -> rounds.Certification | None:
+def _certification(clock: StageClock, plan: Plan, answer: Answer) -> rounds.Certification | None:
     """The certification of the interval pairs left out of the answer's NLP (rounds only); the
-    verdict's when the answer was judged, else made at its point."""
+    verdict's when the answer was judged, else made at its point (a ``certify`` stage)."""
     reported = answer.round
     if reported.verdict is not None and reported.verdict.certification is not None:
         return reported.verdict.certification
     if plan.rounds.in_rounds and reported.problem.zone is not None and reported.trajectories:
-        return rounds.certification(reported.problem, reported.trajectories)
+        return clock.timed("certify", lambda: rounds.certification(reported.problem, reported.trajectories),
+                           certify_line)
     return None
 
 

@@ -23,7 +23,7 @@ from modelgen.runner import SolverProfile
 from modelgen.trajectory import checks, problem, refine, rounds
 from modelgen.trajectory.scenario import Scenario
 from modelgen.trajectory.solution import Trajectory
-from modelgen.trajectory.stage_lines import build_line, read_line, solve_line
+from modelgen.trajectory.stage_lines import build_line, certify_line, read_line, refine_line, solve_line
 from modelgen.trajectory.solver_settings import TrajectorySettings, settings_for
 from modelgen.trajectory.stage_clock import StageClock, TimeLimitReached
 
@@ -132,7 +132,7 @@ class Round:
         return {"round": self.number, "pairs_in_nlp": self.problem.n_pair_intervals,
                 "eval_points": int(sum(v.ne for v in self.problem.vehicles)), "status": result.status.word,
                 "iterations": result.iterations, "solver_time_s": result.solver_time_s, "kkt_s": result.kkt_s,
-                "attempts": len(self.attempts)}
+                "attempts": len(self.attempts), "solver_stats": [a.result.stats for a in self.attempts]}
 
 
 @dataclass
@@ -245,23 +245,39 @@ def read_round(clock: StageClock, prob: problem.Problem, result: Result) -> list
     return trajs
 
 
-def judge(sc: Scenario, plan: RoundPlan, solved: Round, passes_done: int) -> Verdict:
-    """The pairs a solved round's point brings near or leaves uncertified, and refined evaluation
-    points where its polynomials come closer than the threshold (while passes are left)."""
+def judge(clock: StageClock, sc: Scenario, plan: RoundPlan, solved: Round, passes_done: int) -> Verdict:
+    """The pairs a solved round's point brings near or leaves uncertified (the ``certify`` stage),
+    and refined evaluation points where its polynomials come closer than the threshold while passes
+    are left (the ``refine`` stage)."""
     prob, trajs = solved.problem, solved.trajectories
     certification, added = None, NO_PAIRS
     if plan.in_rounds and prob.zone is not None:
-        certification = rounds.certification(prob, trajs)
-        near = rounds.near_pairs(prob, trajs, certification.outside, plan.margin)
-        added = rounds.merge(near, certification.uncertified)
+        certification, added = clock.timed("certify", lambda: _certified_and_near(prob, trajs, plan.margin),
+                                           lambda found: certify_line(*found))
     pairs = rounds.merge(prob.pairs, added) if _room_for_more(plan, solved, added) else prob.pairs
     refined = None
     if plan.refine and passes_done < plan.max_passes:
-        violations = checks.polynomial_violations(trajs, sc.separation, sc.obstacles, plan.threshold)
-        if any(len(v) for v in violations.values()):
-            eval_s = refine.refine_eval_points(prob.eval_s, trajs, violations)
-            refined = eval_s, rounds.remap_pairs(pairs, prob.eval_s, eval_s)
+        refined = clock.timed("refine", lambda: _refined(sc, plan, prob, trajs, pairs),
+                              lambda found: refine_line(prob, found))
     return Verdict(certification, added, refined)
+
+
+def _certified_and_near(prob: problem.Problem, trajs: list[Trajectory],
+                        margin: float) -> tuple[rounds.Certification, np.ndarray]:
+    """The certification of the pairs left out, and those to add: near ones and uncertified ones."""
+    certification = rounds.certification(prob, trajs)
+    near = rounds.near_pairs(prob, trajs, certification.outside, margin)
+    return certification, rounds.merge(near, certification.uncertified)
+
+
+def _refined(sc: Scenario, plan: RoundPlan, prob: problem.Problem, trajs: list[Trajectory],
+             pairs: np.ndarray) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """New evaluation points where the polynomials fall short, with ``pairs`` carried to them; None when none do."""
+    violations = checks.polynomial_violations(trajs, sc.separation, sc.obstacles, plan.threshold)
+    if not any(len(v) for v in violations.values()):
+        return None
+    eval_s = refine.refine_eval_points(prob.eval_s, trajs, violations)
+    return eval_s, rounds.remap_pairs(pairs, prob.eval_s, eval_s)
 
 
 def _room_for_more(plan: RoundPlan, solved: Round, added: np.ndarray) -> bool:
@@ -314,7 +330,7 @@ def run_rounds(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list[T
         solved = solve_round(clock, sc, len(log.rounds) + 1, inputs, guesses, solver, files, log)
         if not solved.solved:
             return
-        judged = replace(solved, verdict=judge(sc, plan, solved, refinement_passes(log)))
+        judged = replace(solved, verdict=judge(clock, sc, plan, solved, refinement_passes(log)))
         log.rounds[-1] = judged
         if judged.verdict.refined is not None and first_refined(log) is judged:
             move_files(files.folder, files.name, kept_stub(judged.number))

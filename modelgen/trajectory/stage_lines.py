@@ -3,8 +3,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from modelgen.result import Result
-from modelgen.trajectory import problem
+from modelgen.trajectory import problem, rounds
 from modelgen.trajectory.scenario import Scenario
 from modelgen.trajectory.solution import Trajectory
 
@@ -30,6 +32,22 @@ def initial_line(sc: Scenario, guesses: list[Trajectory]) -> str:
 def solve_line(result: Result) -> str:
     first = result.message.splitlines()[0] if result.message else ""
     return f"{result.status.word}: {first}; {result.iterations} iterations, solver time {result.solver_time_s} s"
+
+
+def certify_line(certification: rounds.Certification, added: np.ndarray | None = None) -> str:
+    """The certification of the interval pairs left out of an NLP, and how many join the next round."""
+    text = (f"{certification.in_nlp} interval pairs in the NLP; of those outside it, {certification.proved} "
+            f"cannot meet in time, {certification.certified} certified, {certification.n_uncertified} "
+            f"without a certificate")
+    return text if added is None else f"{text}; {len(added)} to add"
+
+
+def refine_line(prob: problem.Problem, refined: tuple[list[np.ndarray], np.ndarray] | None) -> str:
+    """Whether the polynomials come too close, and the evaluation points refinement adds."""
+    if refined is None:
+        return "the polynomials are clear: no evaluation points added"
+    before, after = sum(len(s) for s in prob.eval_s), sum(len(s) for s in refined[0])
+    return f"the polynomials come too close: {after - before} evaluation points added ({after} in all)"
 
 
 def read_line(trajs: list[Trajectory]) -> str:

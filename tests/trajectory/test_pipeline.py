@@ -29,7 +29,7 @@ def test_stages_are_reported_once_each_in_order_and_the_result_matches_results_j
     seen = []
     outcome = solve_scenario("table1_case1", SolveOptions(out_dir=tmp_path, paper=True),
                              lambda stage, message, seconds: seen.append((stage, message, seconds)))
-    assert [s for s, _, _ in seen] == [s for s in STAGES if s != "plots"]
+    assert [s for s, _, _ in seen] == [s for s in STAGES if s not in ("certify", "refine", "plots")]   # paper: one NLP
     assert all(seconds >= 0 and message for _, message, seconds in seen)
     assert outcome.status == "solved" and outcome.has_point
     written = json.loads((tmp_path / "results.json").read_text())
@@ -212,6 +212,24 @@ def test_a_conflicting_pair_left_out_is_found_and_added(tmp_path):
     assert outcome.checks["separation"]["min_ratio"] >= 1 - 1e-6
     used = outcome.to_json()["solver_options"]
     assert used["mu_strategy"] == "adaptive" and used["acceptable_tol"] == "1e-4"   # the rounds' defaults
+
+
+def test_each_round_is_certified_as_a_stage_and_records_the_drivers_statistics(tmp_path):
+    """In rounds every solved round gets a ``certify`` line (and a ``refine`` line with refinement
+    on); its record in results.json carries the driver's statistics of each attempt."""
+    seen = []
+    outcome = solve_scenario("table1_case2", SolveOptions(out_dir=tmp_path, avoidance="rounds"),
+                             lambda stage, message, seconds: seen.append((stage, message)))
+    stages = [stage for stage, _ in seen]
+    solved_rounds = [r for r in outcome.rounds if r["status"] in ("solved", "solved_doubtful")]
+    assert stages.count("certify") == len(solved_rounds) and stages.count("refine") == len(solved_rounds)
+    assert stages.index("read") < stages.index("certify") < stages.index("checks")
+    assert "to add" in dict(seen)["certify"] and outcome.times["certify"] > 0
+    for record in outcome.rounds:
+        (stats,) = record["solver_stats"]
+        assert stats["iterations"] == record["iterations"] and stats["ldlt_factorizations"] > 0
+        assert stats["ldlt_factor_entries"] > 0
+    assert not list(tmp_path.glob("*.stats.json"))   # read and removed
 
 
 def test_certification_flags_the_pairs_an_unconstrained_answer_violates():
