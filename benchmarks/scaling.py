@@ -1,17 +1,22 @@
 """Scaling: rings of vehicles swapping sides and crossing traffic, each case under one wall-clock limit,
 in the default setting (avoidance in rounds, certified; evaluation points refined) or any other.
 
-    python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100] [--seed 0]
+    python benchmarks/scaling.py [--rings 10 20 30 50 100] [--crossing 10 20 30 50 100 200 400 1000] [--seed 0]
                                  [--ring-initial potential|straight] [--timeout 300]
                                  [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
-                                 [--initial-margin M0] [--margin M] [--option KEY=VALUE ...] [--out DIR] [--smoke]
+                                 [--initial-margin M0] [--margin M] [--option KEY=VALUE ...] [--out DIR]
+                                 [--no-rounds] [--smoke]
 
 Rings start from potential fields by default (``--ring-initial``): their straight lines all meet
 at the centre at the same time. Crossing traffic starts from straight lines. Per case: variables
 and constraints of the final NLP, rounds, interval pairs in the NLP / certified outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
 (factorizations and back-solves, from Ipopt's timing statistics, ``print_timing_statistics=yes``),
 pipeline seconds (build + write + solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
-pipeline, and the separation ratios on the straight segments and on the flown polynomials. Then the
+pipeline, and the separation ratios on the straight segments and on the flown polynomials. Under each
+case, one line per round (interval pairs, iterations, factorizations per iteration, milliseconds per
+factorization, entries in L and its flops when the driver reports them, evaluation and Ipopt
+seconds, from the driver's ``--stats``) and the pipeline's stages outside the solver (build,
+write, read, certify, refine, checks) with their share of the wall time (``--no-rounds``: none). Then the
 growth exponent of pipeline time against N per family (log-log slope over the solved cases). Last
 line: ``largest N solved and certified in under 60 s: <N>``. ``--smoke``: rings of 3 and 4,
 crossings of 3 and 4 (explicit flags win).
@@ -41,7 +46,7 @@ def parse_arguments() -> argparse.Namespace:
     """The command line; ``--smoke`` replaces the size defaults with ``SMOKE``."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rings", type=int, nargs="*", default=[10, 20, 30, 50, 100], help="ring sizes")
-    parser.add_argument("--crossing", type=int, nargs="*", default=[10, 20, 30, 50, 100],
+    parser.add_argument("--crossing", type=int, nargs="*", default=[10, 20, 30, 50, 100, 200, 400, 1000],
                         help="vehicles of the crossing-traffic cases")
     parser.add_argument("--seed", type=int, default=0, help="seed of the crossing traffic")
     parser.add_argument("--ring-initial", choices=("potential", "straight"), default="potential",
@@ -56,6 +61,8 @@ def parse_arguments() -> argparse.Namespace:
                         help="a solver option for every case, e.g. linear_solver=mumps")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="keep each case's files, results.json and solver log in DIR/<scenario name>")
+    parser.add_argument("--no-rounds", dest="rounds", action="store_false",
+                        help="leave out the lines per round and the stages outside the solver under each case")
     parser.add_argument("--smoke", action="store_true", help="two small cases per family: the smallest useful run")
     known, _ = parser.parse_known_args()
     if known.smoke:
@@ -123,6 +130,42 @@ HEADER = (f"{'case':14} {'status':>15} {'vars':>7} {'cons':>7} {'rounds':>6} {'i
           f"{'straight':>9} {'poly':>6}")
 
 
+OUTSIDE_SOLVER = ("build", "write", "read", "certify", "refine", "checks")
+
+
+def round_lines(result: dict) -> list[str]:
+    """Per round: interval pairs, iterations, factorizations per iteration, seconds per factorization,
+    entries in L, evaluation seconds and Ipopt's seconds (from the driver's ``--stats`` of each attempt)."""
+    lines = []
+    for record in result.get("rounds", []):
+        stats = [s for s in record.get("solver_stats") or [] if s]
+        iterations = record.get("iterations") or 0
+        if not stats:
+            lines.append(f"    round {record['round']:2d}: {record['pairs_in_nlp']:7d} pairs  {iterations:5d} iters")
+            continue
+        factorizations = sum(s.get("ldlt_factorizations", 0) for s in stats)
+        factor_s = sum(s.get("ldlt_factor_s", 0.0) for s in stats)
+        entries = max(s.get("ldlt_factor_entries", 0) for s in stats)
+        flops = max(s.get("ldlt_factor_flops", 0) for s in stats)
+        per_iteration = factorizations / max(sum(s["iterations"] for s in stats), 1)
+        per_factorization = factor_s / factorizations if factorizations else NAN
+        lines.append(f"    round {record['round']:2d}: {record['pairs_in_nlp']:7d} pairs  {iterations:5d} iters  "
+                     f"{per_iteration:5.2f} fact/it  {1e3 * per_factorization:8.2f} ms/fact  "
+                     f"L {entries:>10,d}" + (f" ({flops:.2e} flops)" if flops else "") + "  "
+                     f"eval {sum(s.get('t_eval', 0.0) for s in stats):7.2f} s  "
+                     f"driver solve {sum(s.get('t_solve', 0.0) for s in stats):7.2f} s")
+    return lines
+
+
+def stages_line(result: dict) -> str:
+    """The pipeline's stages outside the solver, in seconds, and their share of the case's wall time."""
+    times = result.get("times", {})
+    outside = sum(times.get(stage, 0.0) for stage in OUTSIDE_SOLVER)
+    wall = number(result.get("wall_time_s"))
+    parts = ", ".join(f"{stage} {times.get(stage, 0.0):.2f}" for stage in OUTSIDE_SOLVER)
+    return f"    outside the solver: {parts} s; {outside:.2f} s, {100 * outside / wall if wall else NAN:.1f}% of the wall time"
+
+
 def slope(xs: list[float], ys: list[float]) -> float:
     """The log-log slope of ``ys`` against ``xs`` over the positive values (nan for fewer than two)."""
     points = [(x, y) for x, y in zip(xs, ys) if y and y > 0]
@@ -143,6 +186,8 @@ def family(title: str, label: str, sizes: list[int], make: Callable[[int], Scena
         result = solve(make(n), args)
         rows.append((n, result))
         print(row(f"{label}_{n}", result), flush=True)
+        if args.rounds:
+            print("\n".join([*round_lines(result), stages_line(result)]), flush=True)
     solved = [(n, result) for n, result in rows if result["status"] in ("solved", "solved_doubtful")]
     growth = slope([n for n, _ in solved], [result["pipeline_time_s"] for _, result in solved])
     print(f"  growth of pipeline time: ~ N^{growth:.2f}")
