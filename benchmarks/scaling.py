@@ -5,7 +5,7 @@ in the default setting (avoidance in rounds, certified; evaluation points refine
                                  [--ring-initial potential|straight] [--timeout 300]
                                  [--paper | --avoidance all|rounds] [--eval-states explicit|substitute]
                                  [--initial-margin M0] [--margin M] [--option KEY=VALUE ...] [--out DIR]
-                                 [--no-rounds] [--smoke]
+                                 [--prioritized] [--no-rounds] [--smoke]
 
 Rings start from potential fields by default (``--ring-initial``): their straight lines all meet
 at the centre at the same time. Crossing traffic starts from straight lines. Per case: variables
@@ -16,7 +16,9 @@ pipeline, and the separation ratios on the straight segments and on the flown po
 case, one line per round (interval pairs, iterations, factorizations per iteration, milliseconds per
 factorization, entries in L and its flops when the driver reports them, evaluation and Ipopt
 seconds, from the driver's ``--stats``) and the pipeline's stages outside the solver (build,
-write, read, certify, refine, checks) with their share of the wall time (``--no-rounds``: none). Then the
+write, read, certify, refine, checks) with their share of the wall time (``--no-rounds``: none), and
+with ``--prioritized`` the prioritized planner's status, objective (and its ratio to the coupled
+one's), iterations and wall time on the same case. Then the
 growth exponent of pipeline time against N per family (log-log slope over the solved cases). Last
 line: ``largest N solved and certified in under 60 s: <N>``. ``--smoke``: rings of 3 and 4,
 crossings of 3 and 4 (explicit flags win).
@@ -61,6 +63,8 @@ def parse_arguments() -> argparse.Namespace:
                         help="a solver option for every case, e.g. linear_solver=mumps")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="keep each case's files, results.json and solver log in DIR/<scenario name>")
+    parser.add_argument("--prioritized", action="store_true",
+                        help="also plan each case with the prioritized planner, and print its objective beside the coupled one")
     parser.add_argument("--no-rounds", dest="rounds", action="store_false",
                         help="leave out the lines per round and the stages outside the solver under each case")
     parser.add_argument("--smoke", action="store_true", help="two small cases per family: the smallest useful run")
@@ -70,7 +74,7 @@ def parse_arguments() -> argparse.Namespace:
     return parser.parse_args()
 
 
-def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
+def solve(scenario: Scenario, args: argparse.Namespace, planner: str = "coupled") -> dict:
     """The case's ``results.json`` content; an error that stops the case is a result with status ``error``."""
     if args.eval_states:
         scenario = replace(scenario, discretisation=replace(scenario.discretisation, eval_states=args.eval_states))
@@ -78,12 +82,12 @@ def solve(scenario: Scenario, args: argparse.Namespace) -> dict:
         scenario = replace(scenario, avoidance=replace(scenario.avoidance, initial_margin=args.initial_margin))
     if args.margin:
         scenario = replace(scenario, avoidance=replace(scenario.avoidance, margin=args.margin))
-    folder = args.out / scenario.name if args.out else None
+    folder = args.out / (scenario.name + ("" if planner == "coupled" else f"-{planner}")) if args.out else None
     if folder:
         folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "solver.log", "w") if folder else nullcontext() as log:
         options = SolveOptions(time_limit=args.timeout, comments=False, paper=args.paper,
-                               avoidance=args.avoidance, out_dir=folder, log=log,
+                               avoidance=args.avoidance, out_dir=folder, log=log, planner=planner,
                                solver_options={"print_timing_statistics": "yes", **parse_options(args.option)})
         try:
             return solve_scenario(scenario, options).to_json()
@@ -166,6 +170,15 @@ def stages_line(result: dict) -> str:
     return f"    outside the solver: {parts} s; {outside:.2f} s, {100 * outside / wall if wall else NAN:.1f}% of the wall time"
 
 
+def baseline_line(coupled: dict, baseline: dict) -> str:
+    """The prioritized planner's result beside the coupled one's: status, objective and their ratio, wall time."""
+    ours, theirs = number(coupled.get("objective")), number(baseline.get("objective"))
+    return (f"    prioritized: {baseline['status']}, objective {theirs:.2f} s ({theirs / ours:.4f}x the coupled "
+            f"{ours:.2f} s), {baseline.get('iterations') or 0} iterations, "
+            f"{number(baseline.get('wall_time_s')):.2f} s wall, polynomial ratio "
+            f"{number(baseline.get('min_separation_ratio_poly')):.3f}")
+
+
 def slope(xs: list[float], ys: list[float]) -> float:
     """The log-log slope of ``ys`` against ``xs`` over the positive values (nan for fewer than two)."""
     points = [(x, y) for x, y in zip(xs, ys) if y and y > 0]
@@ -188,6 +201,8 @@ def family(title: str, label: str, sizes: list[int], make: Callable[[int], Scena
         print(row(f"{label}_{n}", result), flush=True)
         if args.rounds:
             print("\n".join([*round_lines(result), stages_line(result)]), flush=True)
+        if args.prioritized:
+            print(baseline_line(result, solve(make(n), args, "prioritized")), flush=True)
     solved = [(n, result) for n, result in rows if result["status"] in ("solved", "solved_doubtful")]
     growth = slope([n for n, _ in solved], [result["pipeline_time_s"] for _, result in solved])
     print(f"  growth of pipeline time: ~ N^{growth:.2f}")

@@ -20,7 +20,7 @@ from modelgen.report.figures import ScenarioFigures
 from modelgen.runner import STOP_GRACE_S
 from modelgen.trajectory import problem, scenario
 from modelgen.trajectory.nodes import NODE_FAMILIES
-from modelgen.trajectory.pipeline import SolveOptions, solve_scenario
+from modelgen.trajectory.pipeline import PLANNERS, SolveOptions, solve_scenario
 
 from .progress import PROGRESS_INTERVAL_S, SolveConsole
 
@@ -38,6 +38,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--eval-states", choices=scenario.EVAL_STATES,
                    help="evaluation-point positions as variables of their own (explicit) or substituted")
     p.add_argument("--init", choices=scenario.INITIAL_METHODS, help="initial guess (default: the scenario's)")
+    p.add_argument("--planner", choices=PLANNERS, default="coupled",
+                   help="coupled: one NLP for all vehicles; prioritized: each vehicle in turn avoids those before it")
     p.add_argument("--avoidance", choices=scenario.AVOIDANCE_MODES,
                    help="interval pairs in rounds, certified (default), or all of them (the paper's)")
     p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
@@ -88,7 +90,7 @@ def options_from(args: argparse.Namespace, out: Path, console: SolveConsole | No
                         time_limit=args.timeout, stop_grace=args.stop_grace, out_dir=out,
                         figures=None if args.no_plots else ScenarioFigures(gif=args.gif), binary=args.binary, comments=not args.binary,
                         log=solver_log,
-                        avoidance=args.avoidance, refine=args.refine, paper=args.paper)
+                        avoidance=args.avoidance, refine=args.refine, paper=args.paper, planner=args.planner)
 
 
 def stage_printer() -> Callable[[str, str, float], None]:

@@ -46,6 +46,7 @@ class ScenarioResult:
     pairs_uncertified: int | None = None
     kkt_time_s: float | None = None
     initial_durations: dict[str, float] = field(default_factory=dict)
+    planner: str = "coupled"
 
     @property
     def objective(self) -> float | None:
@@ -103,6 +104,7 @@ class ScenarioResult:
             "n_cons": self.n_cons,
             "n_pair_intervals": self.n_pair_intervals,
             "avoidance": self.avoidance,
+            "planner": self.planner,
             "rounds": self.rounds,
             "refinement_passes": self.refinement_passes,
             "refinement_note": self.refinement_note,

@@ -22,12 +22,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
+
 from modelgen import solvers
 from modelgen.errors import ModelgenError
 from modelgen.runner import STOP_GRACE_S, SolverProfile
-from modelgen.trajectory import checks, initial, rounds
+from modelgen.trajectory import checks, initial, prioritized, rounds
 from modelgen.trajectory.nodes import make_grid
 from modelgen.trajectory.outcome import ScenarioResult, write_json
+from modelgen.trajectory.prioritized import VehiclePlan
 from modelgen.trajectory.round_loop import (Answer, RoundLog, RoundPlan, SolverSetup, WriteSettings, refinement_passes,
                                            run_rounds, settle)
 from modelgen.trajectory.scenario import Scenario, load
@@ -38,6 +41,7 @@ from modelgen.trajectory.stage_lines import certify_line, checks_line, initial_l
 STAGES = ("load", "initial", "build", "write", "solve", "read", "certify", "refine", "checks", "plots")
 ROUND_STAGES = ("build", "write", "solve", "read", "certify", "refine")
 LIMIT_MARGIN_S = 2.0
+PLANNERS = ("coupled", "prioritized")
 FigureWriter = Callable[[Scenario, list[Trajectory], "dict[str, Any] | None", Path], dict[str, str]]
 
 __all__ = ["LIMIT_MARGIN_S", "ROUND_STAGES", "STAGES", "FigureWriter", "Plan", "ScenarioResult", "SolveOptions",
@@ -58,7 +62,8 @@ class SolveOptions:
     ``figures(scenario, trajectories, separation_check, folder) -> {name: path}`` (None: no
     figures); ``binary``: a binary ``.nl``; ``comments``: ``#`` comments in a text ``.nl``; ``log``:
     a stream that gets the solver's log live; ``avoidance``, ``refine``: override the scenario's;
-    ``paper``: the paper's setting (see :meth:`Plan.of`).
+    ``paper``: the paper's setting (see :meth:`Plan.of`); ``planner``: ``coupled`` (one NLP for all
+    vehicles) or ``prioritized`` (each vehicle in turn avoids those before it, :mod:`prioritized`).
     """
 
     solver: str | os.PathLike | None = None
@@ -74,6 +79,7 @@ class SolveOptions:
     avoidance: str | None = None
     refine: bool | None = None
     paper: bool = False
+    planner: str = "coupled"
 
 
 @dataclass(frozen=True)
@@ -130,6 +136,8 @@ class _SoFar:
     checks: dict[str, Any] | None = None
     files: dict[str, str] = field(default_factory=dict)
     limit: dict[str, Any] | None = None
+    turns: list[VehiclePlan] = field(default_factory=list)
+    planned: list[Trajectory] | None = None
 
 
 def solve_scenario(scenario: Scenario | str | os.PathLike, options: SolveOptions = SolveOptions(),
@@ -151,7 +159,7 @@ def solve_scenario(scenario: Scenario | str | os.PathLike, options: SolveOptions
     except TimeLimitReached as exc:
         so_far.limit = {"kind": "time", "seconds": options.time_limit, "stage": clock.stage, "message": str(exc)}
         clock.report("limit", str(exc), clock.elapsed())
-    outcome = _outcome(so_far, clock)
+    outcome = _prioritized_outcome(so_far, clock) if options.planner == "prioritized" else _outcome(so_far, clock)
     if temporary:
         shutil.rmtree(out, ignore_errors=True)
         outcome.files = {}
@@ -166,6 +174,8 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     """The stages in order; each hands its value to the next, and ``so_far`` keeps them."""
     loaded = clock.timed("load", lambda: scenario if isinstance(scenario, Scenario) else load(os.fspath(scenario)),
                          load_line)
+    if options.planner not in PLANNERS:
+        raise ModelgenError(f"unknown planner {options.planner!r} (known: {', '.join(PLANNERS)})")
     plan = so_far.plan = Plan.of(options, loaded)
     sc = plan.scenario
     guesses = clock.timed("initial", lambda: initial_guesses(sc), lambda g: initial_line(sc, g))
@@ -174,12 +184,16 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     solver = so_far.solver = SolverSetup(path, solvers.solver_profile(options.profile, path),
                                          {**sc.solver_options, **options.solver_options}, plan.rounds.in_rounds)
     files = WriteSettings(out, sc.name, options.binary, options.comments, options.log, options.stop_grace)
-    so_far.files = {suffix[1:]: str(out / f"{sc.name}{suffix}") for suffix in (".nl", ".row", ".col", ".sol", ".log")}
-    run_rounds(clock, sc, plan.rounds, guesses, solver, files, so_far.log)
-    answer = so_far.answer = settle(clock, so_far.log, files)
-    so_far.files.update(answer.rejected_files)
-    so_far.certification = _certification(clock, plan, answer)
-    trajs = answer.round.trajectories
+    if options.planner == "prioritized":
+        so_far.files = {"prioritized": str(out / "prioritized")}
+        trajs = so_far.planned = prioritized.plan_in_turn(clock, sc, plan.rounds, guesses, solver, files, so_far.turns)
+    else:
+        so_far.files = {suffix[1:]: str(out / f"{sc.name}{suffix}") for suffix in (".nl", ".row", ".col", ".sol", ".log")}
+        run_rounds(clock, sc, plan.rounds, guesses, solver, files, so_far.log)
+        answer = so_far.answer = settle(clock, so_far.log, files)
+        so_far.files.update(answer.rejected_files)
+        so_far.certification = _certification(clock, plan, answer)
+        trajs = answer.round.trajectories
     if not trajs:
         clock.report("checks", "skipped (no point to check)", 0.0)
         return
@@ -236,6 +250,49 @@ def _outcome(so_far: _SoFar, clock: StageClock) -> ScenarioResult:
         rounds=[r.record() for r in log.rounds], refinement_passes=refinement_passes(log),
         refinement_note=so_far.answer.refinement_note if so_far.answer else None,
         pairs_certified=None if cert is None else cert.proved + cert.certified,
+        pairs_uncertified=None if cert is None else cert.n_uncertified,
+        kkt_time_s=(sum(kkt) if kkt else None) if res else None, initial_durations=so_far.initial_durations)
+
+
+def _prioritized_outcome(so_far: _SoFar, clock: StageClock) -> ScenarioResult:
+    """The ScenarioResult of planning the vehicles in turn: every turn's rounds, the plans together."""
+    plan, turns = so_far.plan, so_far.turns
+    last = turns[-1].answer.round if turns else None
+    res = last.result if last else None
+    trajs = so_far.planned or []
+    limit = (last.limit if last else None) or so_far.limit
+    status = "limit" if limit else ("error" if res is None else ("solved" if trajs else res.status.word))
+    certifications = [t.answer.round.verdict.certification for t in turns
+                      if t.answer.round.verdict is not None and t.answer.round.verdict.certification is not None]
+    so_far.certification = None
+    if certifications:
+        so_far.certification = rounds.Certification(
+            sum(c.in_nlp for c in certifications), sum(c.proved for c in certifications),
+            sum(c.certified for c in certifications), np.concatenate([c.uncertified for c in certifications]),
+            np.concatenate([c.outside for c in certifications]))
+    status = _doubtful(status, so_far)
+    if limit is not None and not trajs:
+        limit = {**limit, "message": limit["message"] + "; not every vehicle was planned"}
+    results = [a.result for t in turns for a in t.log.attempts]
+    kkt = [r.kkt_s for r in results if r.kkt_s is not None]
+    cert = so_far.certification
+    problems = [t.answer.round.problem for t in turns]
+    message = res.message if res else (limit or {}).get("message", "")
+    if turns and not trajs and res is not None:
+        message = f"vehicle {turns[-1].vehicle}: {message}"
+    return ScenarioResult(
+        scenario=plan.scenario if plan else None, status=status,
+        solve_result_num=res.solve_result_num if res else None, message=message,
+        objective_scaled=prioritized.objective_scaled(plan.scenario, trajs) if trajs else None,
+        iterations=sum(r.iterations or 0 for r in results) if res else None,
+        solver_time_s=sum(r.solver_time_s or 0.0 for r in results) if res else None,
+        times=clock.times, trajectories=trajs, checks=so_far.checks, files=dict(so_far.files),
+        n_vars=sum(p.model.n_vars for p in problems), n_cons=sum(p.model.n_cons for p in problems),
+        n_pair_intervals=sum(p.n_pair_intervals for p in problems),
+        solver=str(so_far.solver.path) if so_far.solver else None,
+        solver_options=so_far.solver.options(warm=False) if so_far.solver else {},
+        wall_time_s=clock.elapsed(), limit=limit, result=None, avoidance="rounds", planner="prioritized",
+        rounds=prioritized.records(turns), pairs_certified=None if cert is None else cert.proved + cert.certified,
         pairs_uncertified=None if cert is None else cert.n_uncertified,
         kkt_time_s=(sum(kkt) if kkt else None) if res else None, initial_durations=so_far.initial_durations)
 

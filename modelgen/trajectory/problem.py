@@ -28,7 +28,9 @@ class Problem:
     ``point_rows`` names the constraint families with one row per evaluation point (the vehicle of
     each row, its points in order), ``interval_rows`` the variables and families whose rows are
     one vehicle's evaluation intervals (obstacle avoidance), ``pair_rows`` those with one row per
-    interval pair: what a round or a refinement reshapes.
+    interval pair: what a round or a refinement reshapes. The vehicles in ``fixed`` fly a given
+    trajectory: their variables are fixed (:func:`fix_vehicles`) and constrained by nothing but the
+    pairs with the others.
     """
 
     scenario: Scenario
@@ -45,6 +47,7 @@ class Problem:
     point_rows: dict[str, np.ndarray] = field(default_factory=dict)
     interval_rows: dict[str, int] = field(default_factory=dict)
     pair_rows: set[str] = field(default_factory=set)
+    fixed: frozenset[int] = frozenset()
 
     @property
     def n_pair_intervals(self) -> int:
@@ -63,11 +66,13 @@ class Problem:
 
 
 def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[np.ndarray] | None = None,
-          pairs: np.ndarray | None = None) -> Problem:
+          pairs: np.ndarray | None = None, fixed: frozenset[int] = frozenset()) -> Problem:
     """Build the NLP of ``scenario`` (optionally with another discretisation).
 
     ``eval_s``: each vehicle's evaluation points (default: the discretisation's uniform ones);
-    ``pairs``: the interval pairs to constrain (default: all of them, pruned if the scenario says so).
+    ``pairs``: the interval pairs to constrain (default: all of them that involve a vehicle not
+    fixed, pruned if the scenario says so); ``fixed``: vehicles whose trajectory is given, with no
+    dynamics, path or obstacle constraints of their own (fix them with :func:`fix_vehicles`).
     """
     disc = disc or scenario.discretisation
     grid = make_grid(disc.elements, disc.nodes, disc.eval_points, disc.family)
@@ -78,12 +83,12 @@ def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[n
     T = m.var("T", shape=len(specs), lb=[v.duration[0] / scaling.time for v in specs],
               ub=[v.duration[1] / scaling.time for v in specs])
     explicit = disc.eval_states == "explicit"
-    vehicles, point_rows = add_vehicles(m, specs, grid, scaling, T, eval_s, explicit)
+    vehicles, point_rows = add_vehicles(m, specs, grid, scaling, T, eval_s, explicit, fixed)
     obstacles = [av.scaled_obstacle(o, scaling) for o in scenario.obstacles]
     zone = av.scaled_zone(scenario.separation, scaling) if scenario.separation else None
-    prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone, point_rows=point_rows)
+    prob = Problem(scenario, m, grid, scaling, T, vehicles, obstacles, zone, point_rows=point_rows, fixed=fixed)
     for a, veh in enumerate(vehicles):
-        for o, obs in enumerate(obstacles):
+        for o, obs in enumerate(obstacles if a not in fixed else ()):
             before = len(m.constraints)
             prob.obstacle_duals[a, o] = y, aux = av.add_obstacle(m, veh, obs)
             declared = list(m.constraints)[before:] + [item.name for item in (y, aux) if item is not None]
@@ -99,8 +104,32 @@ def build(scenario: Scenario, disc: Discretisation | None = None, eval_s: list[n
 
 
 def all_pairs(prob: Problem) -> np.ndarray:
-    """Every interval pair of every vehicle pair, less those that can never overlap in time when pruning."""
-    return av.interval_pairs(prob.eval_s, *windows(prob), prob.zone.prune)
+    """Every interval pair of every vehicle pair with a free vehicle, less those that can never
+    overlap in time when pruning."""
+    return free_pairs(prob, av.interval_pairs(prob.eval_s, *windows(prob), prob.zone.prune))
+
+
+def free_pairs(prob: Problem, pairs: np.ndarray) -> np.ndarray:
+    """The rows of ``pairs`` with at least one vehicle that is not fixed: the others cannot change."""
+    if not prob.fixed:
+        return pairs
+    fixed = np.zeros(len(prob.vehicles), dtype=bool)
+    fixed[list(prob.fixed)] = True
+    return pairs[~(fixed[pairs[:, 0]] & fixed[pairs[:, 1]])]
+
+
+def fix_vehicles(prob: Problem) -> None:
+    """Fix the variables of the vehicles in ``prob.fixed`` at their start values (set them first
+    with :func:`initialise` from the given trajectories)."""
+    mask = np.zeros(len(prob.vehicles), dtype=bool)
+    mask[list(prob.fixed)] = True
+    for a in prob.fixed:
+        veh = prob.vehicles[a]
+        for var in (veh.X, veh.U, veh.R):
+            if var is not None:
+                var.fix()
+    if mask.any():
+        prob.T.fix(mask=mask)
 
 
 def windows(prob: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -42,6 +42,7 @@ class RoundPlan:
     refine: bool
     max_passes: int
     threshold: float
+    fixed: frozenset[int] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -153,19 +154,24 @@ def first_inputs(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list
     """The first NLP: every interval pair, or in rounds those the initial guesses bring near."""
     if not plan.in_rounds:
         return RoundInputs(None, None)
-    skeleton = clock.timed("build", lambda: problem.build(sc, pairs=NO_PAIRS), build_line)
+    skeleton = clock.timed("build", lambda: problem.build(sc, pairs=NO_PAIRS, fixed=plan.fixed), build_line)
     return RoundInputs(None, rounds.near_pairs(skeleton, guesses, rounds.candidates(skeleton), plan.initial_margin))
 
 
-def build_round(clock: StageClock, sc: Scenario, inputs: RoundInputs,
+def build_round(clock: StageClock, sc: Scenario, plan: RoundPlan, inputs: RoundInputs,
                 guesses: list[Trajectory]) -> tuple[problem.Problem, WarmStart | None]:
-    """The round's NLP, started from the guesses or from the previous round's primal-dual point."""
-    prob = clock.timed("build", lambda: problem.build(sc, eval_s=inputs.eval_s, pairs=inputs.pairs), build_line)
+    """The round's NLP, started from the guesses or from the previous round's primal-dual point;
+    the vehicles the plan fixes fly their given trajectories."""
+    prob = clock.timed("build", lambda: problem.build(sc, eval_s=inputs.eval_s, pairs=inputs.pairs, fixed=plan.fixed),
+                       build_line)
     previous = inputs.previous
     if previous is None:
         problem.initialise(prob, guesses)
-        return prob, None
-    return prob, rounds.carry_over(previous.problem, previous.result, prob, previous.trajectories)
+        start = None
+    else:
+        start = rounds.carry_over(previous.problem, previous.result, prob, previous.trajectories)
+    problem.fix_vehicles(prob)
+    return prob, start
 
 
 def write_round(clock: StageClock, number: int, prob: problem.Problem, start: WarmStart | None,
@@ -306,10 +312,10 @@ def first_refined(log: RoundLog) -> Round | None:
     return next((r for r in log.rounds if r.verdict is not None and r.verdict.refined is not None), None)
 
 
-def solve_round(clock: StageClock, sc: Scenario, number: int, inputs: RoundInputs, guesses: list[Trajectory],
-                solver: SolverSetup, files: WriteSettings, log: RoundLog) -> Round:
+def solve_round(clock: StageClock, sc: Scenario, plan: RoundPlan, number: int, inputs: RoundInputs,
+                guesses: list[Trajectory], solver: SolverSetup, files: WriteSettings, log: RoundLog) -> Round:
     """Build, write, solve and read back one round; it joins ``log`` as soon as it has a result."""
-    prob, start = build_round(clock, sc, inputs, guesses)
+    prob, start = build_round(clock, sc, plan, inputs, guesses)
     nlmap = write_round(clock, number, prob, start, solver, files)
     attempts = solve_attempts(clock, number, prob, nlmap, start, solver, files, log)
     solved = Round(number, inputs, prob, attempts, solver_limit(clock, attempts[-1].result))
@@ -327,7 +333,7 @@ def run_rounds(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list[T
     once a refined round is solved or restored should the refined NLP fail (:func:`answer`)."""
     inputs = first_inputs(clock, sc, plan, guesses)
     while inputs is not None:
-        solved = solve_round(clock, sc, len(log.rounds) + 1, inputs, guesses, solver, files, log)
+        solved = solve_round(clock, sc, plan, len(log.rounds) + 1, inputs, guesses, solver, files, log)
         if not solved.solved:
             return
         judged = replace(solved, verdict=judge(clock, sc, plan, solved, refinement_passes(log)))

@@ -51,7 +51,7 @@ def scaled_points(prob: problem.Problem, trajs: list[Trajectory]) -> tuple[list[
 
 def candidates(prob: problem.Problem) -> np.ndarray:
     """Every interval pair that could ever conflict: all of them less those whose time windows can never overlap."""
-    every = certify.all_interval_pairs([v.ne for v in prob.vehicles])
+    every = problem.free_pairs(prob, certify.all_interval_pairs([v.ne for v in prob.vehicles]))
     return every[~certify.never_overlap(every, prob.eval_s, *problem.windows(prob))]
 
 
@@ -66,8 +66,8 @@ def near_pairs(prob: problem.Problem, trajs: list[Trajectory], rows: np.ndarray,
 
 
 def certification(prob: problem.Problem, trajs: list[Trajectory]) -> Certification:
-    """Certify every interval pair outside the NLP at the trajectories ``trajs``."""
-    every = certify.all_interval_pairs([v.ne for v in prob.vehicles])
+    """Certify every interval pair outside the NLP at the trajectories ``trajs`` (but those of two fixed vehicles)."""
+    every = problem.free_pairs(prob, certify.all_interval_pairs([v.ne for v in prob.vehicles]))
     outside = ~contains(prob.pairs, every)
     proved = outside & certify.never_overlap(every, prob.eval_s, *problem.windows(prob))
     rest = every[outside & ~proved]

@@ -193,15 +193,18 @@ def group_vehicles(vehicles: list[VehicleNLP], T: Any) -> list[VehicleGroup]:
 
 
 def add_vehicles(m: Any, specs: tuple[VehicleSpec, ...], grid: Grid, scaling: Scaling, T: Any,
-                 eval_s: list[np.ndarray], explicit: bool = False) -> tuple[list[VehicleNLP], dict[str, np.ndarray]]:
+                 eval_s: list[np.ndarray], explicit: bool = False,
+                 fixed: frozenset[int] = frozenset()) -> tuple[list[VehicleNLP], dict[str, np.ndarray]]:
     """Declare every vehicle's variables, then the dynamics and path-constraint families of each group.
 
-    ``explicit`` adds the positions at the evaluation points as variables (see the module). Also
-    returns the families with one row per evaluation point, each with the vehicle of every row.
+    ``explicit`` adds the positions at the evaluation points as variables (see the module). The
+    vehicles in ``fixed`` get variables only (their trajectory is given, see
+    :func:`modelgen.trajectory.problem.fix_vehicles`). Also returns the families with one row per
+    evaluation point, each with the vehicle of every row.
     """
     vehicles = [declare_vehicle(m, a, spec, grid, scaling, T[a], eval_s[a], explicit) for a, spec in enumerate(specs)]
     point_rows: dict[str, np.ndarray] = {}
-    for group in group_vehicles(vehicles, T):
+    for group in group_vehicles([v for v in vehicles if v.index not in fixed], T):
         add_dynamics(m, group)
         names = add_path_constraints(m, group) + (add_eval_positions(m, group) if explicit else [])
         owner = np.concatenate([np.full(v.ne, v.index) for v in group.vehicles])
