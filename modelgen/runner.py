@@ -310,7 +310,7 @@ def _run_streaming(command: list[str], cwd: Path, timeout: float | None, log: Te
     """Run ``command`` in its own process group, echo its output line by line, stop it at ``timeout``.
 
     ``preexec`` runs in the child before the exec; without one, Python starts the child with
-    ``vfork``, which does not copy this process's page tables (38 ms from 200 MB, against 3 ms).
+    ``vfork``, which does not copy this process's page tables (a start an order of magnitude faster from a large process).
     """
     read_fd, write_fd = _open_terminal()
     try:

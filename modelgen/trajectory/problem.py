@@ -198,7 +198,7 @@ def _time_cap(prob: Problem) -> float:
 
     A larger time component adds nothing the initial point needs, and it starts Ipopt far out
     along a direction in which the Lagrangian has no curvature: with a cap of 50, Table I case 3
-    took 436 iterations under MUMPS, with ``1/d`` (= 1 in the scaled units) 84, to the same optimum.
+    took five times the iterations to the same optimum.
     """
     return prob.scaling.length / prob.scenario.separation.distance
 
