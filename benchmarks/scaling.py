@@ -21,7 +21,7 @@ with ``--prioritized`` the prioritized planner's status, objective (and its rati
 one's), iterations and wall time on the same case. Then the
 growth exponent of pipeline time against N per family (log-log slope over the solved cases). Last
 line: ``largest N solved and certified in under 60 s: <N>``. ``--smoke``: rings of 3 and 4,
-crossings of 3 and 4 (explicit flags win).
+crossings of 3 and 4, with the prioritized baseline (explicit flags win).
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from modelgen.scenarios.generators import build
 from modelgen.trajectory import SolveOptions, solve_scenario
 from modelgen.trajectory.scenario import AVOIDANCE_MODES, EVAL_STATES, Scenario
 
-SMOKE = {"rings": [3, 4], "crossing": [3, 4]}
+SMOKE = {"rings": [3, 4], "crossing": [3, 4], "prioritized": True}
 NAN = float("nan")
 MINUTE = 60.0
 

@@ -49,3 +49,17 @@ def test_smoke_run(script: str, last_line: str, packages: tuple[str, ...], drive
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     lines = run.stdout.strip().splitlines()
     assert lines and re.fullmatch(last_line, lines[-1]), run.stdout[-2000:]
+
+
+def test_scaling_prints_each_round_the_stages_outside_the_solver_and_the_prioritized_baseline() -> None:
+    if not os.access(BUNDLED_SOLVER, os.X_OK):
+        pytest.skip("solver_bin/bin/ipopt not built (bash solver_bin/setup.sh)")
+    run = subprocess.run([sys.executable, "benchmarks/scaling.py", "--smoke"], cwd=REPO, capture_output=True,
+                         text=True, timeout=SMOKE_TIMEOUT_S)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    cases = re.findall(r"^(ring|crossing)_\d+ ", run.stdout, flags=re.M)
+    rounds = re.findall(r"^    round +1: +\d+ pairs +\d+ iters +\d+\.\d\d fact/it +\d+\.\d\d ms/fact +L +[\d,]+ ",
+                        run.stdout, flags=re.M)
+    outside = re.findall(r"^    outside the solver: build .* s; \d+\.\d\d s, \d+\.\d% of the wall time$", run.stdout, flags=re.M)
+    baseline = re.findall(r"^    prioritized: solved, objective \d+\.\d\d s \(\d\.\d{4}x the coupled", run.stdout, flags=re.M)
+    assert len(cases) == 4 and len(rounds) == len(outside) == len(baseline) == 4, run.stdout[-3000:]
