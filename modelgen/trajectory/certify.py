@@ -48,6 +48,7 @@ CHUNK_ROWS = 65536
 SHRINK = 1.0 - 1e-12  # y_s a hair inside the boundary of A°, so rounding cannot push it out
 TIME_SAFETY = 1.0 + 1e-9  # slack on the time-only certificate's smallest corner value
 ROUNDING = 4.0 * np.finfo(float).eps  # per term of a dot product, in the verification
+MARGIN = 1e-6  # certificates hold with y·z ≥ 1 + MARGIN at the corners
 
 
 class Kind(IntEnum):
@@ -103,7 +104,7 @@ def never_overlap(pairs: np.ndarray, eval_s: Sequence[np.ndarray], t0: np.ndarra
 
 
 def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
-            distance: float, margin: float = 1e-6) -> Certificates:
+            distance: float, margin: float = MARGIN) -> Certificates:
     """A dual ``y`` per row with ``y·z_pq ≥ 1 + margin`` at the four corners and ``y_s ∈ A°``.
 
     ``positions[a]`` has shape ``(dim, ne_a)`` and ``times[a]`` shape ``(ne_a,)`` (increasing). The

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from modelgen.result import Result, WarmStart
-from modelgen.trajectory import certify, problem, refine
+from modelgen.trajectory import certify, problem, refine, spatial
 from modelgen.trajectory.solution import Trajectory
 
 
@@ -60,21 +60,28 @@ def near_pairs(prob: problem.Problem, trajs: list[Trajectory], rows: np.ndarray,
     if not len(rows):
         return rows
     positions, times = scaled_points(prob, trajs)
-    clearance = certify.segment_clearance(rows, positions, times, prob.scenario.separation.shape,
-                                          prob.zone_distance)
-    return rows[clearance < margin]
+    shape, distance = prob.scenario.separation.shape, prob.zone_distance
+    examined = rows[spatial.present(rows, spatial.near_interval_pairs(positions, times, shape, distance, margin))]
+    clearance = certify.segment_clearance(examined, positions, times, shape, distance)
+    return examined[clearance < margin]
 
 
 def certification(prob: problem.Problem, trajs: list[Trajectory]) -> Certification:
     """Certify every interval pair outside the NLP at the trajectories ``trajs``."""
-    every = certify.all_interval_pairs([v.ne for v in prob.vehicles])
-    outside = ~contains(prob.pairs, every)
-    proved = outside & certify.never_overlap(every, prob.eval_s, *problem.windows(prob))
-    rest = every[outside & ~proved]
+    intervals = np.array([max(v.ne - 1, 0) for v in prob.vehicles], dtype=np.int64)
+    every = (intervals.sum() ** 2 - (intervals ** 2).sum()) // 2
+    overlapping = candidates(prob)
+    rest = overlapping[~spatial.present(overlapping, prob.pairs)]
+    in_nlp = np.unique(np.asarray(prob.pairs, dtype=np.int64).reshape(-1, 4), axis=0)
+    proved = every - len(overlapping) - int(certify.never_overlap(in_nlp, prob.eval_s, *problem.windows(prob)).sum())
     positions, times = scaled_points(prob, trajs)
-    found = certify.certify(rest, positions, times, prob.scenario.separation.shape, prob.zone_distance)
-    return Certification(len(prob.pairs), int(proved.sum()), int(found.certified.sum()), rest[~found.certified],
-                         rest)
+    shape, distance = prob.scenario.separation.shape, prob.zone_distance
+    close = spatial.near_interval_pairs(positions, times, shape, distance, 1.0 + certify.MARGIN,
+                                        spatial.CERTIFY_SLACK, spatial.time_pad(times))
+    examined = rest[spatial.present(rest, close)]
+    found = certify.certify(examined, positions, times, shape, distance)
+    uncertified = examined[~found.certified]
+    return Certification(len(prob.pairs), int(proved), len(rest) - len(uncertified), uncertified, rest)
 
 
 def contains(table: np.ndarray, rows: np.ndarray) -> np.ndarray:
