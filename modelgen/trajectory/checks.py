@@ -31,7 +31,7 @@ import numpy as np
 from numpy.polynomial import chebyshev
 from scipy.integrate import solve_ivp
 
-from modelgen.trajectory import certify
+from modelgen.trajectory import certify, spatial
 from modelgen.trajectory.nodes import element_of
 from modelgen.trajectory.polar import Ball, Polytope, box
 from modelgen.trajectory.scenario import ObstacleSpec, SeparationSpec
@@ -42,6 +42,8 @@ POINTS_PER_INTERVAL = 50
 SAMPLE_BUDGET = 1_000_000  # gauge samples (pair × sample time) held at once by the pairwise checks
 POLISH_POINTS = 41
 BOX_PIECES = 8  # parts per element whose polynomial boxes rule out far pairs before sampling
+SAMPLE_PIECES = 32  # parts per element whose boxes rule out blocks of a pair's samples
+OPENING_RANKS = 2  # blocks per pair sampled one rank at a time (smallest bounds first) before all the rest at once
 
 
 class Interpolant:
@@ -60,12 +62,16 @@ class Interpolant:
 
     @cached_property
     def piece_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each element cut into ``BOX_PIECES`` equal parts, each part's polynomial re-expanded in
+        """:meth:`boxes` of ``BOX_PIECES`` parts per element."""
+        return self.boxes(BOX_PIECES)
+
+    def boxes(self, parts: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each element cut into ``parts`` equal parts, each part's polynomial re-expanded in
         Chebyshev polynomials of its own (exact: it is interpolated at as many points as its
         degree allows), then bounded by ``|c_0| ± Σ_k |c_k|``, since ``|T_k| ≤ 1`` there."""
         grid, nc = self.grid, self.coefficients.shape[2]
         u = np.cos(np.pi * np.arange(nc) / max(nc - 1, 1))
-        edges = np.linspace(-1.0, 1.0, BOX_PIECES + 1)
+        edges = np.linspace(-1.0, 1.0, parts + 1)
         x = edges[:-1, None] + np.diff(edges)[:, None] * (u[None, :] + 1.0) / 2.0          # pieces × nc
         values = self.coefficients @ chebyshev.chebvander(x.ravel(), nc - 1).T            # dims × elements × (pieces·nc)
         local = values.reshape(self.rows, -1, nc) @ _to_chebyshev(u)                      # dims × (elements·pieces) × nc
@@ -75,15 +81,24 @@ class Interpolant:
         return windows, local[:, :, 0] - reach, local[:, :, 0] + reach
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
-        """The interpolated rows at times ``t`` (rows × len(t))."""
-        s = np.clip((np.asarray(t, float) - self.t0) / self.T, 0.0, 1.0)
+        """The interpolated rows at times ``t`` (rows × len(t)).
+
+        Each time's element polynomial is summed term by term with element-wise operations, so a
+        time's value does not depend on the other times evaluated with it (a matrix product's
+        rounding does): pruned and all-pairs checks sample the same numbers.
+        """
+        s = np.clip((np.asarray(t, float).reshape(-1) - self.t0) / self.T, 0.0, 1.0)
         bounds = self.grid.bounds
         element = element_of(bounds, s)
         lo, hi = bounds[element], bounds[element + 1]
-        rows, elements, nc = self.coefficients.shape
-        basis = chebyshev.chebvander(2.0 * (s - lo) / (hi - lo) - 1.0, nc - 1)
-        every = (self.coefficients.reshape(-1, nc) @ basis.T).reshape(rows, elements, -1)   # each element's polynomial everywhere
-        return np.take_along_axis(every, element[None, None, :], axis=1)[:, 0]
+        x = 2.0 * (s - lo) / (hi - lo) - 1.0
+        nc = self.coefficients.shape[2]
+        total = self.coefficients[:, element, 0].copy()
+        before, term = np.ones_like(x), x
+        for k in range(1, nc):
+            total += self.coefficients[:, element, k] * term
+            before, term = term, 2.0 * x * term - before
+        return total
 
 
 def _to_chebyshev(tau: np.ndarray) -> np.ndarray:
@@ -115,11 +130,19 @@ def interval_of(tr: Trajectory, t: np.ndarray) -> np.ndarray:
 def _leading_gauge(shape: Ball | Polytope, difference: np.ndarray) -> np.ndarray:
     """``shape.gauge`` over the leading axis of ``difference`` (dims × ...), which keeps big arrays contiguous."""
     if isinstance(shape, Ball):
-        return np.sqrt(np.einsum("i...,i...->...", difference, difference)) / shape.radius
+        return np.sqrt(_dot(difference, difference)) / shape.radius
     gauge = np.full(difference.shape[1:], -np.inf)
     for normal in shape.halfspaces()[0]:
-        np.maximum(gauge, np.tensordot(normal, difference, axes=1), out=gauge)
+        np.maximum(gauge, _dot(normal, difference), out=gauge)
     return gauge
+
+
+def _dot(weights: np.ndarray, difference: np.ndarray) -> np.ndarray:
+    """``Σ_i weights[i]·difference[i]`` term by term (each entry's rounding independent of the array's shape)."""
+    total = weights[0] * difference[0]
+    for i in range(1, len(difference)):
+        total = total + weights[i] * difference[i]
+    return total
 
 
 def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant],
@@ -206,7 +229,7 @@ def _box_gaps(windows: np.ndarray, low: np.ndarray, high: np.ndarray, first: np.
 
 
 def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_interval: int,
-                 threshold: float | None = None
+                 threshold: float | None = None, index: bool = True
                  ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray], list[tuple[np.ndarray, ...]]]:
     """The pairs' minimum ratios on the polynomials and their times: the dense samples' minimum, polished.
 
@@ -222,6 +245,9 @@ def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_inter
         slack = threshold * (1.0 + 1e-9)
         near = _lower_bounds(curves, zone_shape(spec), first, second, slack) < slack
         first, second = first[near], second[near]
+    if index:
+        best, when, below = _bounded_minima(trajs, spec, curves, first, second, points_per_interval, threshold)
+        return first, second, _polish(trajs, spec, curves, first, second, best, when, points_per_interval), below
     best, when = np.full(len(first), np.inf), np.full(len(first), np.nan)
     below = []
     for rows, times, ratio in _pair_gauges(trajs, spec, curves, first, second, points_per_interval):
@@ -232,6 +258,186 @@ def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_inter
             pair, sample = np.nonzero(ratio < threshold)
             below.append((first[rows[pair]], second[rows[pair]], times[pair, sample], ratio[pair, sample]))
     return first, second, _polish(trajs, spec, curves, first, second, best, when, points_per_interval), below
+
+
+class _SampleBlocks:
+    """Every vehicle's dense samples (its :func:`vehicle_times`, padded as :func:`_pair_gauges` pads
+    them) grouped by the polynomial pieces (:meth:`Interpolant.boxes` of ``SAMPLE_PIECES`` parts)
+    they fall in, with the pieces' boxes: what bounds a block of samples of a pair from below."""
+
+    def __init__(self, trajs: list[Trajectory], curves: list[Interpolant], points_per_interval: int):
+        owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
+        self.width = max(len(t) for t in owned)
+        self.times = np.array([np.pad(t, (0, self.width - len(t)), mode="edge") for t in owned])
+        bounds = [c.boxes(SAMPLE_PIECES) for c in curves]
+        self.pieces = max(len(w) for w, _, _ in bounds)
+        last = [np.minimum(np.arange(self.pieces), len(w) - 1) for w, _, _ in bounds]   # a short vehicle repeats its last piece
+        horizon = np.abs(self.times).max(initial=0.0)
+        widen = 2e-9 + 1e-12 * horizon    # beyond the 1e-9 by which a sample may lie outside a horizon and count
+        self.windows = np.array([w[k] for (w, _, _), k in zip(bounds, last)]) + np.array([-widen, widen])   # N × pieces × 2
+        self.low = np.array([lo[:, k] for (_, lo, _), k in zip(bounds, last)])       # N × dims × pieces
+        self.high = np.array([hi[:, k] for (_, _, hi), k in zip(bounds, last)])
+        self.flat_windows = [np.ascontiguousarray(self.windows[:, :, end]).ravel() for end in (0, 1)]   # vehicle·pieces + piece
+        self.flat_low = [np.ascontiguousarray(self.low[:, axis]).ravel() for axis in range(self.low.shape[1])]
+        self.flat_high = [np.ascontiguousarray(self.high[:, axis]).ravel() for axis in range(self.high.shape[1])]
+        self.scale = float(max(np.abs(self.low).max(initial=0.0), np.abs(self.high).max(initial=0.0)))
+        self.start = np.array([tr.t0 for tr in trajs]) - 1e-9   # the horizons, as _pair_gauges widens them
+        self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
+        self.t0, self.T = np.array([c.t0 for c in curves]), np.array([c.T for c in curves])
+        # each vehicle's piece starts in its own normalised time, shifted by 2 per vehicle: one sorted array
+        self.starts = ((self.windows[:, :, 0] + widen - self.t0[:, None]) / self.T[:, None]
+                       + 2.0 * np.arange(len(trajs))[:, None]).ravel()
+        self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
+        self.end = np.zeros((len(trajs), self.pieces), dtype=np.int64)
+        for v, ((w, _, _), times) in enumerate(zip(bounds, owned)):   # the padding repeats the last sample: never a new minimum
+            piece = np.clip(np.searchsorted(w[:, 0], times, side="right") - 1, 0, len(w) - 1)
+            own = np.arange(len(w))
+            self.begin[v, :len(w)] = np.searchsorted(piece, own, side="left")
+            self.end[v, :len(w)] = np.searchsorted(piece, own, side="right")
+
+    def bounds(self, shape: Ball | Polytope, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        """Per pair and block (side × piece: ``P × 2 × pieces``), the smallest zone gauge between the
+        block's piece box and the boxes of the other vehicle's pieces whose windows overlap it.
+
+        The other vehicle's pieces near a window in time are a run found by binary search (one
+        piece wider on each side, against rounding); each is then tested exactly."""
+        halfwidths = np.abs(shape.vertices).max(axis=0) if isinstance(shape, Polytope) else None
+        out = np.full((len(first), 2, self.pieces), np.inf)
+        for side, (mine, other) in enumerate(((first, second), (second, first))):
+            window = self.windows[mine].reshape(-1, 2)                                       # (P·pieces) × 2
+            mine, other = np.repeat(mine, self.pieces), np.repeat(other, self.pieces)
+            piece_mine = np.tile(np.arange(self.pieces), len(first))
+            local = np.clip((window - self.t0[other, None]) / self.T[other, None], -0.5, 1.5) + 2.0 * other[:, None]
+            low_piece = np.maximum(np.searchsorted(self.starts, local[:, 0], side="right") - 2 - other * self.pieces, 0)
+            high_piece = np.minimum(np.searchsorted(self.starts, local[:, 1], side="right") + 1 - other * self.pieces,
+                                    self.pieces)
+            best = np.full(len(window), np.inf)
+            low_mine = [self.low[mine, axis, piece_mine] for axis in range(self.low.shape[1])]
+            high_mine = [self.high[mine, axis, piece_mine] for axis in range(self.low.shape[1])]
+            for step in range(int((high_piece - low_piece).max(initial=0))):
+                live = np.flatnonzero(low_piece + step < high_piece)
+                at = other[live] * self.pieces + low_piece[live] + step    # the other vehicle's piece, flat
+                overlap = (window[live, 0] <= self.flat_windows[1][at]) & (self.flat_windows[0][at] <= window[live, 1])
+                total = np.zeros(len(live))
+                for axis in range(self.low.shape[1]):
+                    low_other, high_other = self.flat_low[axis][at], self.flat_high[axis][at]
+                    gap = np.maximum(0.0, np.maximum(low_mine[axis][live] - high_other, low_other - high_mine[axis][live]))
+                    if isinstance(shape, Ball):
+                        total += gap * gap
+                    else:
+                        np.maximum(total, gap / halfwidths[axis], out=total)
+                gauge = np.sqrt(total) / shape.radius if isinstance(shape, Ball) else total
+                best[live] = np.minimum(best[live], np.where(overlap, gauge, np.inf))
+            out[:, side] = best.reshape(len(first), self.pieces)
+        return out
+
+
+def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray,
+                    second: np.ndarray, points_per_interval: int, threshold: float | None
+                    ) -> tuple[np.ndarray, np.ndarray, list[tuple[np.ndarray, ...]]]:
+    """The dense samples' minimum of each pair and its time, as :func:`_pair_gauges` would give them,
+    and the samples below ``threshold`` (if given, in the same order), sampling only the blocks of
+    samples whose lower bound does not rule them out.
+
+    Each pair samples its blocks in the order of their bounds; the smallest sample so far bounds
+    the pair's minimum from above, and a block whose bound is larger (by more than rounding) cannot
+    hold the minimum, nor a sample below ``threshold`` if its bound is not below it either. Ties
+    go to the first sample in :func:`_pair_gauges`' order, as ``argmin`` gives them.
+    """
+    shape = zone_shape(spec)
+    blocks = _SampleBlocks(trajs, curves, points_per_interval)
+    size = shape.radius if isinstance(shape, Ball) else float(np.abs(shape.vertices).min())
+    rounding = spatial.ROUNDING_SLACK * (1.0 + blocks.scale / size)
+    bound = np.empty((len(first), 2 * blocks.pieces))
+    chunk = max(1, SAMPLE_BUDGET // (8 * blocks.pieces))
+    for begin in range(0, len(first), chunk):
+        rows = slice(begin, begin + chunk)
+        bound[rows] = blocks.bounds(shape, first[rows], second[rows]).reshape(-1, 2 * blocks.pieces)
+    sizes = blocks.end - blocks.begin
+    bound[np.concatenate([sizes[first], sizes[second]], axis=1) == 0] = np.inf   # an empty block holds no sample
+    ranked = np.argsort(bound, axis=1, kind="stable")[:, :OPENING_RANKS]
+    upper = np.full(len(first), np.inf)
+    floor = -np.inf if threshold is None else threshold + rounding
+    found, below = [], []
+    done = np.zeros(bound.shape, dtype=bool)
+    for rank in range(OPENING_RANKS + 1):
+        if rank < OPENING_RANKS:
+            block = np.full(bound.shape, False)
+            block[np.arange(len(first)), ranked[:, rank]] = True
+        else:
+            block = ~done   # every block still wanted, at once
+        wanted = block & np.isfinite(bound) & ((bound <= (upper + rounding)[:, None]) | (bound <= floor))
+        done |= wanted
+        pair, block = np.nonzero(wanted)
+        if not len(pair):
+            continue
+        ratio, number, count = _block_samples(trajs, spec, curves, blocks, first, second, pair, block)
+        smallest, where = _run_minima(ratio, number, count)
+        np.minimum.at(upper, pair, smallest)
+        found.append((pair, smallest, where))
+        if threshold is not None:
+            low = np.flatnonzero(ratio < threshold)
+            below.append((np.repeat(pair, count)[low], number[low], ratio[low]))
+    best, when = np.full(len(first), np.inf), np.full(len(first), np.nan)
+    if found:
+        pair, smallest, where = (np.concatenate(column) for column in zip(*found))
+        order = np.lexsort((where, smallest, pair))
+        leading = np.ones(len(order), dtype=bool)
+        leading[1:] = pair[order][1:] != pair[order][:-1]
+        chosen = order[leading]
+        best[pair[chosen]] = smallest[chosen]
+        when[pair[chosen]] = _sample_times(blocks, first, second, pair[chosen], where[chosen])
+    samples: list[tuple[np.ndarray, ...]] = []
+    if threshold is not None:
+        who, number, ratio = (np.concatenate(column) for column in zip(*below)) if below else (np.zeros(0, int),) * 3
+        order = np.lexsort((number, who))
+        who, number, ratio = who[order], number[order], ratio[order]
+        samples.append((first[who], second[who], _sample_times(blocks, first, second, who, number), ratio))
+    return best, when, samples
+
+
+def _run_minima(ratio: np.ndarray, number: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per run of ``count`` consecutive samples (none empty): the smallest ratio and the first sample number holding it."""
+    starts = np.cumsum(count) - count
+    smallest = np.minimum.reduceat(ratio, starts)
+    hits = np.flatnonzero(ratio == np.repeat(smallest, count))
+    return smallest, number[hits[np.searchsorted(hits, starts)]]
+
+
+def _sample_times(blocks: _SampleBlocks, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
+                  sample: np.ndarray) -> np.ndarray:
+    """The time of sample ``sample`` (``side·width + position``) of each pair."""
+    side, position = np.divmod(sample, blocks.width)
+    return blocks.times[np.where(side == 0, first[pair], second[pair]), position]
+
+
+def _block_samples(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], blocks: _SampleBlocks,
+                   first: np.ndarray, second: np.ndarray, pair: np.ndarray, block: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gauge ratios of the samples of the given (pair, block)s, block after block, each
+    sample's number within its pair (``side·width + position``, the order of :func:`_pair_gauges`)
+    and each block's number of samples."""
+    side, piece = np.divmod(block, blocks.pieces)
+    vehicle = np.where(side == 0, first[pair], second[pair])
+    start, count = blocks.begin[vehicle, piece], blocks.end[vehicle, piece] - blocks.begin[vehicle, piece]
+    position = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
+    owner = np.repeat(pair, count)
+    number = np.repeat(side, count) * blocks.width + position
+    times = blocks.times[np.repeat(vehicle, count), position]
+    a, b = first[owner], second[owner]
+    alive = (times >= np.maximum(blocks.start[a], blocks.start[b])) & (times <= np.minimum(blocks.stop[a], blocks.stop[b]))
+    difference = _at_times(curves, a, times) - _at_times(curves, b, times)
+    return np.where(alive, _leading_gauge(zone_shape(spec), difference), np.inf), number, count
+
+
+def _at_times(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Vehicle ``vehicle[i]`` at time ``times[i]``: dims × len(times), one call per vehicle."""
+    out = np.empty((curves[0].rows, len(times))) if curves else np.empty((0, len(times)))
+    order = np.argsort(vehicle, kind="stable")
+    ids, starts = np.unique(vehicle[order], return_index=True)
+    for v, rows in zip(ids, np.split(order, starts[1:])):
+        out[:, rows] = curves[v](times[rows])
+    return out
 
 
 def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray, second: np.ndarray,
@@ -274,13 +480,14 @@ def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpol
 
 
 def separation(trajs: list[Trajectory], spec: SeparationSpec,
-               points_per_interval: int = POINTS_PER_INTERVAL) -> dict[str, Any]:
+               points_per_interval: int = POINTS_PER_INTERVAL, index: bool = True) -> dict[str, Any]:
     """Minimum separation ratio of every pair: exact on the straight segments, on the dense grid for the polynomials.
 
     Per pair ``"a-b"``: ``segment`` and ``poly`` (the minimum ratios, infinite when the two never
     exist at the same time), ``time_of_min`` and ``time_of_min_poly`` (where they occur, or None).
+    ``index=False`` computes every interval pair and every sample (the same numbers, slower).
     """
-    first, second, poly, _ = _pair_minima(trajs, spec, points_per_interval)
+    first, second, poly, _ = _pair_minima(trajs, spec, points_per_interval, index=index)
     minima = {"poly": poly, "segment": _segment_minima(trajs, spec)}
     pairs: dict[str, dict[str, float | None]] = {}
     for index, (a, b) in enumerate(zip(first, second)):
@@ -365,7 +572,7 @@ def obstacle_incursion(trajs: list[Trajectory], obstacles: tuple[ObstacleSpec, .
 
 def polynomial_violations(trajs: list[Trajectory], spec: SeparationSpec | None,
                           obstacles: tuple[ObstacleSpec, ...] = (), threshold: float = 0.99,
-                          points_per_interval: int = POINTS_PER_INTERVAL) -> dict[str, list[float]]:
+                          points_per_interval: int = POINTS_PER_INTERVAL, index: bool = True) -> dict[str, list[float]]:
     """Per vehicle, the sorted times where its polynomial falls short: closer than ``threshold``
     (separation ratio) to another vehicle's polynomial, or inside an obstacle while it exists.
 
@@ -378,7 +585,7 @@ def polynomial_violations(trajs: list[Trajectory], spec: SeparationSpec | None,
     records: list[tuple[np.ndarray, ...]] = []
     count = len(trajs)
     if spec is not None and count > 1:
-        first, second, (ratio, time), below = _pair_minima(trajs, spec, points_per_interval, threshold)
+        first, second, (ratio, time), below = _pair_minima(trajs, spec, points_per_interval, threshold, index)
         short = ratio < threshold
         below.append((first[short], second[short], time[short], ratio[short]))
         for owner, other, t, score in below:
