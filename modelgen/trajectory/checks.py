@@ -186,11 +186,12 @@ def _evaluated(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray
 
 
 def _lower_bounds(curves: list[Interpolant], shape: Ball | Polytope, first: np.ndarray, second: np.ndarray,
-                  threshold: float) -> np.ndarray:
+                  threshold: float, index: bool = True) -> np.ndarray:
     """A lower bound on each pair's gauge ratio: the smallest zone gauge of the gap between the
     spatial boxes of two pieces of the two vehicles whose time windows overlap (infinite when none
     do). Coarse to fine: boxes of groups of pieces first, finer ones only for the pairs whose bound
-    is still below ``threshold``."""
+    is still below ``threshold``. With ``index`` the finest level tests only the pieces near each
+    other in time (:meth:`_PieceBoxes.bounds`): the same pieces overlap, the same numbers."""
     bounds = [c.piece_bounds for c in curves]
     pieces = max(len(w) for w, _, _ in bounds)
     last = [np.minimum(np.arange(pieces), len(w) - 1) for w, _, _ in bounds]   # repeat a short vehicle's last piece
@@ -201,6 +202,9 @@ def _lower_bounds(curves: list[Interpolant], shape: Ball | Polytope, first: np.n
     bound = np.full(len(first), np.inf)
     live = np.arange(len(first))
     for group in (pieces, BOX_PIECES, 1):
+        if group == 1 and index:
+            bound[live] = _PieceBoxes(curves, BOX_PIECES, 0.0).bounds(shape, first[live], second[live], 1).min(axis=(1, 2))
+            break
         cut = np.arange(0, pieces, group)
         coarse = (np.column_stack([np.minimum.reduceat(windows[:, :, 0], cut, axis=1),
                                    np.maximum.reduceat(windows[:, :, 1], cut, axis=1)]).reshape(len(curves), 2, -1),
@@ -243,7 +247,7 @@ def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_inter
     curves = [Interpolant(tr, spec.axes) for tr in trajs]
     if threshold is not None:
         slack = threshold * (1.0 + 1e-9)
-        near = _lower_bounds(curves, zone_shape(spec), first, second, slack) < slack
+        near = _lower_bounds(curves, zone_shape(spec), first, second, slack, index) < slack
         first, second = first[near], second[near]
     if index:
         best, when, below = _bounded_minima(trajs, spec, curves, first, second, points_per_interval, threshold)
@@ -260,20 +264,16 @@ def _pair_minima(trajs: list[Trajectory], spec: SeparationSpec, points_per_inter
     return first, second, _polish(trajs, spec, curves, first, second, best, when, points_per_interval), below
 
 
-class _SampleBlocks:
-    """Every vehicle's dense samples (its :func:`vehicle_times`, padded as :func:`_pair_gauges` pads
-    them) grouped by the polynomial pieces (:meth:`Interpolant.boxes` of ``SAMPLE_PIECES`` parts)
-    they fall in, with the pieces' boxes: what bounds a block of samples of a pair from below."""
+class _PieceBoxes:
+    """Every vehicle's polynomial pieces (:meth:`Interpolant.boxes` of ``parts`` per element), their
+    time windows (widened by ``widen`` seconds) and boxes, padded to the same count by repeating a
+    short vehicle's last piece, with what finds the pieces of one vehicle near a time window."""
 
-    def __init__(self, trajs: list[Trajectory], curves: list[Interpolant], points_per_interval: int):
-        owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
-        self.width = max(len(t) for t in owned)
-        self.times = np.array([np.pad(t, (0, self.width - len(t)), mode="edge") for t in owned])
-        bounds = [c.boxes(SAMPLE_PIECES) for c in curves]
-        self.pieces = max(len(w) for w, _, _ in bounds)
-        last = [np.minimum(np.arange(self.pieces), len(w) - 1) for w, _, _ in bounds]   # a short vehicle repeats its last piece
-        horizon = np.abs(self.times).max(initial=0.0)
-        widen = 2e-9 + 1e-12 * horizon    # beyond the 1e-9 by which a sample may lie outside a horizon and count
+    def __init__(self, curves: list[Interpolant], parts: int, widen: float):
+        bounds = [c.boxes(parts) for c in curves]
+        self.counts = np.array([len(w) for w, _, _ in bounds])
+        self.pieces = int(self.counts.max())
+        last = [np.minimum(np.arange(self.pieces), len(w) - 1) for w, _, _ in bounds]
         self.windows = np.array([w[k] for (w, _, _), k in zip(bounds, last)]) + np.array([-widen, widen])   # N × pieces × 2
         self.low = np.array([lo[:, k] for (_, lo, _), k in zip(bounds, last)])       # N × dims × pieces
         self.high = np.array([hi[:, k] for (_, _, hi), k in zip(bounds, last)])
@@ -281,29 +281,21 @@ class _SampleBlocks:
         self.flat_low = [np.ascontiguousarray(self.low[:, axis]).ravel() for axis in range(self.low.shape[1])]
         self.flat_high = [np.ascontiguousarray(self.high[:, axis]).ravel() for axis in range(self.high.shape[1])]
         self.scale = float(max(np.abs(self.low).max(initial=0.0), np.abs(self.high).max(initial=0.0)))
-        self.start = np.array([tr.t0 for tr in trajs]) - 1e-9   # the horizons, as _pair_gauges widens them
-        self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
         self.t0, self.T = np.array([c.t0 for c in curves]), np.array([c.T for c in curves])
         # each vehicle's piece starts in its own normalised time, shifted by 2 per vehicle: one sorted array
         self.starts = ((self.windows[:, :, 0] + widen - self.t0[:, None]) / self.T[:, None]
-                       + 2.0 * np.arange(len(trajs))[:, None]).ravel()
-        self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
-        self.end = np.zeros((len(trajs), self.pieces), dtype=np.int64)
-        for v, ((w, _, _), times) in enumerate(zip(bounds, owned)):   # the padding repeats the last sample: never a new minimum
-            piece = np.clip(np.searchsorted(w[:, 0], times, side="right") - 1, 0, len(w) - 1)
-            own = np.arange(len(w))
-            self.begin[v, :len(w)] = np.searchsorted(piece, own, side="left")
-            self.end[v, :len(w)] = np.searchsorted(piece, own, side="right")
+                       + 2.0 * np.arange(len(curves))[:, None]).ravel()
 
-    def bounds(self, shape: Ball | Polytope, first: np.ndarray, second: np.ndarray) -> np.ndarray:
-        """Per pair and block (side × piece: ``P × 2 × pieces``), the smallest zone gauge between the
-        block's piece box and the boxes of the other vehicle's pieces whose windows overlap it.
+    def bounds(self, shape: Ball | Polytope, first: np.ndarray, second: np.ndarray, sides: int = 2) -> np.ndarray:
+        """Per pair and piece of either vehicle (side × piece: ``P × sides × pieces``; side 0 is
+        ``first``'s), the smallest zone gauge between the piece's box and the boxes of the other
+        vehicle's pieces whose windows overlap it (infinite when none does).
 
         The other vehicle's pieces near a window in time are a run found by binary search (one
         piece wider on each side, against rounding); each is then tested exactly."""
         halfwidths = np.abs(shape.vertices).max(axis=0) if isinstance(shape, Polytope) else None
-        out = np.full((len(first), 2, self.pieces), np.inf)
-        for side, (mine, other) in enumerate(((first, second), (second, first))):
+        out = np.full((len(first), sides, self.pieces), np.inf)
+        for side, (mine, other) in enumerate(((first, second), (second, first))[:sides]):
             window = self.windows[mine].reshape(-1, 2)                                       # (P·pieces) × 2
             mine, other = np.repeat(mine, self.pieces), np.repeat(other, self.pieces)
             piece_mine = np.tile(np.arange(self.pieces), len(first))
@@ -332,6 +324,31 @@ class _SampleBlocks:
         return out
 
 
+class _SampleBlocks:
+    """Every vehicle's dense samples (its :func:`vehicle_times`, padded as :func:`_pair_gauges` pads
+    them) grouped by the polynomial pieces (``SAMPLE_PIECES`` parts per element) they fall in: a
+    block of a pair's samples is bounded from below by its piece's :meth:`_PieceBoxes.bounds`."""
+
+    def __init__(self, trajs: list[Trajectory], curves: list[Interpolant], points_per_interval: int):
+        owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
+        self.width = max(len(t) for t in owned)
+        self.times = np.array([np.pad(t, (0, self.width - len(t)), mode="edge") for t in owned])
+        horizon = np.abs(self.times).max(initial=0.0)
+        # windows wider than the 1e-9 by which a sample may lie outside a horizon and still count
+        self.boxes = _PieceBoxes(curves, SAMPLE_PIECES, 2e-9 + 1e-12 * horizon)
+        self.pieces = self.boxes.pieces
+        self.start = np.array([tr.t0 for tr in trajs]) - 1e-9   # the horizons, as _pair_gauges widens them
+        self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
+        self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
+        self.end = np.zeros((len(trajs), self.pieces), dtype=np.int64)
+        for v, (count, starts, times) in enumerate(zip(self.boxes.counts, self.boxes.windows[:, :, 0], owned)):
+            # the padding repeats the last sample: never a new minimum, so no block holds it
+            piece = np.clip(np.searchsorted(starts[:count], times, side="right") - 1, 0, count - 1)
+            own = np.arange(count)
+            self.begin[v, :count] = np.searchsorted(piece, own, side="left")
+            self.end[v, :count] = np.searchsorted(piece, own, side="right")
+
+
 def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray,
                     second: np.ndarray, points_per_interval: int, threshold: float | None
                     ) -> tuple[np.ndarray, np.ndarray, list[tuple[np.ndarray, ...]]]:
@@ -347,12 +364,12 @@ def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[
     shape = zone_shape(spec)
     blocks = _SampleBlocks(trajs, curves, points_per_interval)
     size = shape.radius if isinstance(shape, Ball) else float(np.abs(shape.vertices).min())
-    rounding = spatial.ROUNDING_SLACK * (1.0 + blocks.scale / size)
+    rounding = spatial.ROUNDING_SLACK * (1.0 + blocks.boxes.scale / size)
     bound = np.empty((len(first), 2 * blocks.pieces))
     chunk = max(1, SAMPLE_BUDGET // (8 * blocks.pieces))
     for begin in range(0, len(first), chunk):
         rows = slice(begin, begin + chunk)
-        bound[rows] = blocks.bounds(shape, first[rows], second[rows]).reshape(-1, 2 * blocks.pieces)
+        bound[rows] = blocks.boxes.bounds(shape, first[rows], second[rows]).reshape(-1, 2 * blocks.pieces)
     sizes = blocks.end - blocks.begin
     bound[np.concatenate([sizes[first], sizes[second]], axis=1) == 0] = np.inf   # an empty block holds no sample
     ranked = np.argsort(bound, axis=1, kind="stable")[:, :OPENING_RANKS]
@@ -488,7 +505,7 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec,
     ``index=False`` computes every interval pair and every sample (the same numbers, slower).
     """
     first, second, poly, _ = _pair_minima(trajs, spec, points_per_interval, index=index)
-    minima = {"poly": poly, "segment": _segment_minima(trajs, spec)}
+    minima = {"poly": poly, "segment": _segment_minima(trajs, spec, index)}
     pairs: dict[str, dict[str, float | None]] = {}
     for index, (a, b) in enumerate(zip(first, second)):
         entry: dict[str, float | None] = {}
@@ -504,20 +521,36 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec,
     }
 
 
-def _segment_minima(trajs: list[Trajectory], spec: SeparationSpec) -> tuple[np.ndarray, np.ndarray]:
+def _segment_minima(trajs: list[Trajectory], spec: SeparationSpec, index: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Every pair's smallest ratio on the straight segments and its time (``first < second`` order):
     the closed-form minimum of each interval pair (:func:`certify.segment_closest`), then the
-    smallest per pair."""
-    rows = certify.all_interval_pairs([len(tr.eval_fractions) for tr in trajs])   # sorted by vehicle pair
+    smallest per pair.
+
+    With ``index`` only the interval pairs whose time windows overlap are computed (a sweep over
+    the windows): the others have no common time, so an infinite ratio that is never the smallest
+    of a pair that has a common time; a pair without one gets an infinite ratio and no time.
+    """
     positions = [tr.eval_states()[tr.axis_rows(spec.axes)] for tr in trajs]
-    ratio, time = certify.segment_closest(rows, positions, [tr.eval_times for tr in trajs], spec.shape, spec.distance)
+    times = [tr.eval_times for tr in trajs]
     count = len(trajs)
+    if index:
+        boxes = spatial.interval_boxes(positions, times)
+        rows = spatial.pair_table(boxes, *spatial.close_pairs(boxes, np.inf, spec.shape, spec.distance))
+    else:
+        rows = certify.all_interval_pairs([len(tr.eval_fractions) for tr in trajs])   # sorted by vehicle pair
+    ratio, time = certify.segment_closest(rows, positions, times, spec.shape, spec.distance)
     pair = rows[:, 0] * count + rows[:, 1]
     order = np.lexsort((ratio, pair))
     leading = np.ones(len(order), bool)
     leading[1:] = pair[order][1:] != pair[order][:-1]
-    best = order[leading]   # every vehicle pair has interval pairs, in the order first < second
-    return ratio[best], time[best]
+    best = order[leading]
+    if not index:
+        return ratio[best], time[best]   # every vehicle pair has interval pairs, in the order first < second
+    a, b = rows[best, 0], rows[best, 1]
+    at = a * count - a * (a + 1) // 2 + b - a - 1    # the pair's place in np.triu_indices order
+    smallest, when = np.full(count * (count - 1) // 2, np.inf), np.full(count * (count - 1) // 2, np.nan)
+    smallest[at], when[at] = ratio[best], time[best]
+    return smallest, when
 
 
 def obstacle_shape(spec: ObstacleSpec) -> Ball | Polytope:

@@ -233,7 +233,7 @@ def test_violations_skip_only_pairs_that_cannot_fall_below_the_threshold(monkeyp
     for threshold in (lowest + 1e-9, 0.99, 1.5, 3.0):
         pruned = checks.polynomial_violations(trajs, SEPARATION, threshold=threshold)
         with monkeypatch.context() as patch:
-            patch.setattr(checks, "_lower_bounds", lambda curves, shape, first, second, threshold: np.zeros(len(first)))
+            patch.setattr(checks, "_lower_bounds", lambda curves, shape, first, second, *_: np.zeros(len(first)))
             assert checks.polynomial_violations(trajs, SEPARATION, threshold=threshold) == pruned
 
 

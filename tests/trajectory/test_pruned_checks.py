@@ -105,3 +105,16 @@ def test_interpolants_evaluate_each_time_independently_of_the_others():
     for part in (slice(0, 1), slice(5, 17), slice(100, 2900, 7)):
         np.testing.assert_array_equal(curve(t[part]), every[:, part])
     np.testing.assert_allclose(every, trajs[0].poly_positions(t, ("x", "y")), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("shape,dim", SPECS)
+def test_lower_bounds_from_nearby_pieces_equal_those_from_every_piece(shape, dim):
+    trajs = _crowd(21, 16, dim)
+    spec = _spec(shape, dim)
+    curves = [checks.Interpolant(tr, spec.axes) for tr in trajs]
+    first, second = np.triu_indices(len(trajs), 1)
+    for threshold in (0.5, 2.0, np.inf):
+        near = checks._lower_bounds(curves, checks.zone_shape(spec), first, second, threshold)
+        every = checks._lower_bounds(curves, checks.zone_shape(spec), first, second, threshold, index=False)
+        np.testing.assert_array_equal(near, every)
+        assert np.isfinite(every).sum() > 20
