@@ -96,11 +96,11 @@ def never_overlap(pairs: np.ndarray, eval_s: Sequence[np.ndarray], t0: np.ndarra
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
     s, offset = _flatten([np.asarray(v, dtype=float) for v in eval_s])
     t0, t_min, t_max = (np.asarray(v, dtype=float) for v in (t0, duration_min, duration_max))
+    owner = np.repeat(np.arange(len(offset)), [len(v) for v in eval_s])
+    earliest, latest = t0[owner] + s * t_min[owner], t0[owner] + s * t_max[owner]   # per point, then gathered per row
     a, b, k, j = pairs.T
     ia, ib = offset[a] + k, offset[b] + j
-    earliest_a, latest_a = t0[a] + s[ia] * t_min[a], t0[a] + s[ia + 1] * t_max[a]
-    earliest_b, latest_b = t0[b] + s[ib] * t_min[b], t0[b] + s[ib + 1] * t_max[b]
-    return (earliest_a > latest_b + eps) | (earliest_b > latest_a + eps)
+    return (earliest[ia] > latest[ib + 1] + eps) | (earliest[ib] > latest[ia + 1] + eps)
 
 
 def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,

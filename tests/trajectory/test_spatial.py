@@ -153,3 +153,23 @@ def test_certification_of_vehicles_that_never_meet_in_time_proves_them_all():
     indexed, brute = rounds.certification(prob, trajs), allpairs.certification(prob, trajs)
     assert (indexed.in_nlp, indexed.proved, indexed.certified) == (brute.in_nlp, brute.proved, brute.certified) == (0, len(every), 0)
     assert not len(indexed.outside) and not len(indexed.uncertified)
+
+
+def test_never_overlap_from_per_point_windows_equals_the_row_by_row_formula():
+    rng = np.random.default_rng(9)
+    ne = rng.integers(2, 9, 12)
+    eval_s = [np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, n - 2)])) for n in ne]
+    t0, t_min = rng.uniform(0, 40, 12), rng.uniform(4, 20, 12)
+    t_max = t_min * rng.uniform(1.0, 3.0, 12)
+    rows = certify.all_interval_pairs(ne)
+    a, b, k, j = rows.T
+    earliest_a, latest_a = t0[a] + _eval_s_at(eval_s, a, k) * t_min[a], t0[a] + _eval_s_at(eval_s, a, k + 1) * t_max[a]
+    earliest_b, latest_b = t0[b] + _eval_s_at(eval_s, b, j) * t_min[b], t0[b] + _eval_s_at(eval_s, b, j + 1) * t_max[b]
+    expected = (earliest_a > latest_b + 1e-6) | (earliest_b > latest_a + 1e-6)
+    got = certify.never_overlap(rows, eval_s, t0, t_min, t_max)
+    np.testing.assert_array_equal(got, expected)
+    assert got.any() and not got.all()
+
+
+def _eval_s_at(eval_s, vehicle, point):
+    return np.array([eval_s[v][p] for v, p in zip(vehicle, point)])
