@@ -1,6 +1,6 @@
 """The pipeline's pairwise work outside the solver, with the spatial index and over every pair.
 
-    python benchmarks/outside_solver.py [--crossing 100 200] [--seed 0] [--repeat 1]
+    python benchmarks/outside_solver.py [--crossing 100 200] [--seed 0] [--repeat 1] [--smoke]
 
 Per crossing-traffic case (``modelgen.scenarios.generators.crossing(n, seed)``, default setting):
 the case is solved once, and every call the pipeline made to the pairwise stages is recorded with
@@ -11,7 +11,9 @@ call is timed again with the index and with the all-pairs peer (:mod:`modelgen.t
 per stage: calls, seconds with the index, seconds over all pairs, and their ratio; then the case's
 wall time, solver time and the share of the wall time spent outside the solver, as run (with the
 index) and as it would have been with the all-pairs stages (the run's time outside the solver plus
-the stages' extra seconds). The machine is shared: compare ratios and shares, not seconds.
+the stages' extra seconds). The last line sums the largest case up:
+``all pairs / index at crossing <N>: <r>x; outside the solver <a>% of the wall time (all pairs <b>%)``.
+``--smoke``: crossing traffic of 8. The machine is shared: compare ratios and shares, not seconds.
 """
 from __future__ import annotations
 
@@ -87,7 +89,11 @@ def main() -> None:
     parser.add_argument("--crossing", type=int, nargs="*", default=[100, 200], help="vehicles of the cases")
     parser.add_argument("--seed", type=int, default=0, help="seed of the crossing traffic")
     parser.add_argument("--repeat", type=int, default=1, help="timings per call (the best is kept)")
+    parser.add_argument("--smoke", action="store_true", help="crossing traffic of 8: the smallest useful run")
     args = parser.parse_args()
+    if args.smoke:
+        args.crossing = [8]
+    summary = ""
     peers = _peers()
     for n in args.crossing:
         result, calls = solve_recording(n, args.seed)
@@ -112,8 +118,12 @@ def main() -> None:
         print(f"  {'all of them':<22} {len(calls):>5} {total:>9.3f} {total_brute:>12.3f} {total_brute / total:>6.2f}x")
         wall, solver = result.wall_time_s, result.times.get("solve", 0.0)
         extra = total_brute - total
-        print(f"  wall {wall:.1f} s, solver {solver:.1f} s; outside the solver: {(wall - solver) / wall:.1%} of the "
-              f"wall time as run, {(wall - solver + extra) / (wall + extra):.1%} with the all-pairs stages")
+        share, share_brute = (wall - solver) / wall, (wall - solver + extra) / (wall + extra)
+        print(f"  wall {wall:.1f} s, solver {solver:.1f} s; outside the solver: {share:.1%} of the "
+              f"wall time as run, {share_brute:.1%} with the all-pairs stages")
+        summary = (f"all pairs / index at crossing {n}: {total_brute / total:.2f}x; outside the solver {share:.1%} "
+                   f"of the wall time (all pairs {share_brute:.1%})")
+    print(summary)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,8 @@ SCRIPTS = [
     ("linear_solvers.py", r"ldlt / MUMPS Ipopt time \(geometric mean, both optimal\): trajectories \d+\.\d\dx, "
                           r"corpus (\d+\.\d\d|nan)x", (), True),
     ("peer_models.py", r"targets met: \d+ of \d+ \(build\+write Pyomo/modelgen: .*\)", ("pyomo",), True),
+    ("outside_solver.py", r"all pairs / index at crossing \d+: \d+\.\d\dx; outside the solver \d+\.\d% of the wall "
+                          r"time \(all pairs \d+\.\d%\)", (), True),
 ]
 
 
