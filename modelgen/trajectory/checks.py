@@ -281,28 +281,30 @@ class _PieceBoxes:
         self.flat_low = [np.ascontiguousarray(self.low[:, axis]).ravel() for axis in range(self.low.shape[1])]
         self.flat_high = [np.ascontiguousarray(self.high[:, axis]).ravel() for axis in range(self.high.shape[1])]
         self.scale = float(max(np.abs(self.low).max(initial=0.0), np.abs(self.high).max(initial=0.0)))
-        self.t0, self.T = np.array([c.t0 for c in curves]), np.array([c.T for c in curves])
-        # each vehicle's piece starts in its own normalised time, shifted by 2 per vehicle: one sorted array
-        self.starts = ((self.windows[:, :, 0] + widen - self.t0[:, None]) / self.T[:, None]
-                       + 2.0 * np.arange(len(curves))[:, None]).ravel()
+        # every vehicle's window ends, each vehicle shifted past the one before: one sorted array per end
+        self.shift = 4.0 * (np.abs(self.windows).max(initial=0.0) + 1.0)
+        shifted = self.windows + self.shift * np.arange(len(curves))[:, None, None]
+        self.shifted = [np.ascontiguousarray(shifted[:, :, end]).ravel() for end in (0, 1)]
+        self.search_slack = 1e-9 + 1e-13 * self.shift * len(curves)   # far above the rounding of the shifts
 
     def bounds(self, shape: Ball | Polytope, first: np.ndarray, second: np.ndarray, sides: int = 2) -> np.ndarray:
         """Per pair and piece of either vehicle (side × piece: ``P × sides × pieces``; side 0 is
         ``first``'s), the smallest zone gauge between the piece's box and the boxes of the other
         vehicle's pieces whose windows overlap it (infinite when none does).
 
-        The other vehicle's pieces near a window in time are a run found by binary search (one
-        piece wider on each side, against rounding); each is then tested exactly."""
+        The other vehicle's pieces near a window in time are a run found by binary search (with a
+        slack against rounding); each is then tested exactly."""
         halfwidths = np.abs(shape.vertices).max(axis=0) if isinstance(shape, Polytope) else None
         out = np.full((len(first), sides, self.pieces), np.inf)
         for side, (mine, other) in enumerate(((first, second), (second, first))[:sides]):
             window = self.windows[mine].reshape(-1, 2)                                       # (P·pieces) × 2
             mine, other = np.repeat(mine, self.pieces), np.repeat(other, self.pieces)
             piece_mine = np.tile(np.arange(self.pieces), len(first))
-            local = np.clip((window - self.t0[other, None]) / self.T[other, None], -0.5, 1.5) + 2.0 * other[:, None]
-            low_piece = np.maximum(np.searchsorted(self.starts, local[:, 0], side="right") - 2 - other * self.pieces, 0)
-            high_piece = np.minimum(np.searchsorted(self.starts, local[:, 1], side="right") + 1 - other * self.pieces,
-                                    self.pieces)
+            moved = window + (self.shift * other)[:, None]
+            low_piece = np.clip(np.searchsorted(self.shifted[1], moved[:, 0] - self.search_slack, side="left")
+                                - other * self.pieces, 0, self.pieces)
+            high_piece = np.clip(np.searchsorted(self.shifted[0], moved[:, 1] + self.search_slack, side="right")
+                                 - other * self.pieces, 0, self.pieces)
             best = np.full(len(window), np.inf)
             low_mine = [self.low[mine, axis, piece_mine] for axis in range(self.low.shape[1])]
             high_mine = [self.high[mine, axis, piece_mine] for axis in range(self.low.shape[1])]
