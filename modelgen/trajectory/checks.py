@@ -20,6 +20,14 @@ first bounded piece by piece (each element's polynomial re-expanded on ``BOX_PIE
 part boxed by its Chebyshev coefficients), and a pair whose boxes, wherever their time windows
 overlap, stay at least the threshold apart is not sampled: none of its samples could fall below
 it (crossing traffic of 100: about one pair in nine is sampled).
+
+A pair's samples are also taken block by block (the samples inside one of ``SAMPLE_PIECES`` pieces
+of an element of either vehicle), smallest box bound first, and a block whose bound exceeds the
+smallest sample found (or the threshold) by more than rounding is not sampled: it can hold neither
+the minimum nor a sample below the threshold, so every pair's minimum, its time and the samples
+below the threshold are those of sampling every sample (``index=False``; crossing traffic of 100:
+about one sample in fourteen is taken). Values are summed term by term, each time on its own, so that
+both give the same numbers.
 """
 from __future__ import annotations
 
@@ -274,6 +282,7 @@ class _PieceBoxes:
         self.counts = np.array([len(w) for w, _, _ in bounds])
         self.pieces = int(self.counts.max())
         last = [np.minimum(np.arange(self.pieces), len(w) - 1) for w, _, _ in bounds]
+        self.starts = [w[:, 0] for w, _, _ in bounds]   # each vehicle's own piece starts, not widened
         self.windows = np.array([w[k] for (w, _, _), k in zip(bounds, last)]) + np.array([-widen, widen])   # N × pieces × 2
         self.low = np.array([lo[:, k] for (_, lo, _), k in zip(bounds, last)])       # N × dims × pieces
         self.high = np.array([hi[:, k] for (_, _, hi), k in zip(bounds, last)])
@@ -343,9 +352,10 @@ class _SampleBlocks:
         self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
         self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
         self.end = np.zeros((len(trajs), self.pieces), dtype=np.int64)
-        for v, (count, starts, times) in enumerate(zip(self.boxes.counts, self.boxes.windows[:, :, 0], owned)):
+        for v, (starts, times) in enumerate(zip(self.boxes.starts, owned)):
             # the padding repeats the last sample: never a new minimum, so no block holds it
-            piece = np.clip(np.searchsorted(starts[:count], times, side="right") - 1, 0, count - 1)
+            count = len(starts)
+            piece = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, count - 1)
             own = np.arange(count)
             self.begin[v, :count] = np.searchsorted(piece, own, side="left")
             self.end[v, :count] = np.searchsorted(piece, own, side="right")
@@ -355,8 +365,9 @@ def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[
                     second: np.ndarray, points_per_interval: int, threshold: float | None
                     ) -> tuple[np.ndarray, np.ndarray, list[tuple[np.ndarray, ...]]]:
     """The dense samples' minimum of each pair and its time, as :func:`_pair_gauges` would give them,
-    and the samples below ``threshold`` (if given, in the same order), sampling only the blocks of
-    samples whose lower bound does not rule them out.
+    and the samples below ``threshold`` (if given, in the same order, each time once: the padding's
+    repeats of a vehicle's last time are left out), sampling only the blocks of samples whose lower
+    bound does not rule them out.
 
     Each pair samples its blocks in the order of their bounds; the smallest sample so far bounds
     the pair's minimum from above, and a block whose bound is larger (by more than rounding) cannot
