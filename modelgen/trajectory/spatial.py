@@ -1,7 +1,7 @@
 """A sweep over space–time boxes: the pairs of vehicle pieces that can come within a reach of each other.
 
-The checks and the certificates of the rounds look at pairs of pieces of two vehicles (evaluation
-intervals, or parts of the collocation polynomials), and almost all of the ``N(N−1)/2`` vehicle
+The certificates and near pairs of the rounds, and the straight-segment check, look at pairs of
+pieces of two vehicles (their evaluation intervals), and almost all of the ``N(N−1)/2`` vehicle
 pairs' pieces are far apart in space or in time. Each piece is boxed: a closed time window and a
 spatial box holding its points. Two pieces can only come within ``reach`` (in the zone's gauge,
 ``|Δr| / d`` of the 2-norm for the disk, of the max-norm for the box) when their windows overlap
