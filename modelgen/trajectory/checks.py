@@ -348,6 +348,8 @@ class _SampleBlocks:
         # windows wider than the 1e-9 by which a sample may lie outside a horizon and still count
         self.boxes = _PieceBoxes(curves, SAMPLE_PIECES, 2e-9 + 1e-12 * horizon)
         self.pieces = self.boxes.pieces
+        # every vehicle at its own times, once: dims × (N·width), vehicle v's from v·width on
+        self.positions = np.concatenate([curve(t) for curve, t in zip(curves, self.times)], axis=1)
         self.start = np.array([tr.t0 for tr in trajs]) - 1e-9   # the horizons, as _pair_gauges widens them
         self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
         self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
@@ -453,10 +455,14 @@ def _block_samples(trajs: list[Trajectory], spec: SeparationSpec, curves: list[I
     position = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
     owner = np.repeat(pair, count)
     number = np.repeat(side, count) * blocks.width + position
-    times = blocks.times[np.repeat(vehicle, count), position]
+    mine = np.repeat(vehicle, count)
+    times = blocks.times[mine, position]
     a, b = first[owner], second[owner]
     alive = (times >= np.maximum(blocks.start[a], blocks.start[b])) & (times <= np.minimum(blocks.stop[a], blocks.stop[b]))
-    difference = _at_times(curves, a, times) - _at_times(curves, b, times)
+    own = np.take(blocks.positions, mine * blocks.width + position, axis=1)   # the block's vehicle at its own times
+    other = _at_times(curves, np.where(mine == a, b, a), times)                # the other vehicle there
+    first_side = np.repeat(side, count) == 0
+    difference = np.where(first_side, own, other) - np.where(first_side, other, own)
     return np.where(alive, _leading_gauge(zone_shape(spec), difference), np.inf), number, count
 
 
