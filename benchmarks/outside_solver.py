@@ -13,8 +13,9 @@ wall time, solver time and the share of the wall time spent outside the solver, 
 index) and as it would have been with the all-pairs stages (the run's time outside the solver plus
 the stages' extra seconds). ``--at-guess N ...``: the same stages, once each, on crossing traffic
 of N at its straight-line initial guess, without solving (sizes whose solve would take too long
-here). The last line sums the largest solved case up:
-``all pairs / index at crossing <N>: <r>x; outside the solver <a>% of the wall time (all pairs <b>%)``.
+here). The last line sums the last solved case up:
+``all pairs / index at crossing <N>: <r>x; outside the solver <a>% of the wall time (all pairs <b>%)``
+(without one, the last guess: ``all pairs / index at crossing <N>'s guess: <r>x``).
 ``--smoke``: crossing traffic of 8. The machine is shared: compare ratios and shares, not seconds.
 """
 from __future__ import annotations
@@ -146,7 +147,8 @@ def main() -> None:
         indexed, brute, count = compare(guess_calls(n, args.seed), args.repeat)
         print(f"crossing traffic of {n} (seed {args.seed}) at its straight-line guess, not solved; "
               f"every stage identical to its peer")
-        table(indexed, brute, count)
+        total, total_brute = table(indexed, brute, count)
+        summary = f"all pairs / index at crossing {n}'s guess: {total_brute / total:.2f}x"
     for n in args.crossing:
         result, calls = solve_recording(n, args.seed)
         indexed, brute, count = compare(calls, args.repeat)
