@@ -526,10 +526,10 @@ def separation(trajs: list[Trajectory], spec: SeparationSpec,
     first, second, poly, _ = _pair_minima(trajs, spec, points_per_interval, index=index)
     minima = {"poly": poly, "segment": _segment_minima(trajs, spec, index)}
     pairs: dict[str, dict[str, float | None]] = {}
-    for index, (a, b) in enumerate(zip(first, second)):
+    for row, (a, b) in enumerate(zip(first, second)):
         entry: dict[str, float | None] = {}
         for kind, key in (("segment", "time_of_min"), ("poly", "time_of_min_poly")):
-            ratio, time = minima[kind][0][index], minima[kind][1][index]
+            ratio, time = minima[kind][0][row], minima[kind][1][row]
             entry[kind] = float(ratio)
             entry[key] = None if np.isnan(time) else float(time)
         pairs[f"{trajs[a].name}-{trajs[b].name}"] = entry
@@ -633,6 +633,7 @@ def polynomial_violations(trajs: list[Trajectory], spec: SeparationSpec | None,
     up here: per vehicle, per evaluation interval of that vehicle and per other party (vehicle or
     obstacle), only the worst violating time is kept. A pair's violation is reported to both of its
     vehicles, each in its own interval. Every vehicle has an entry (empty when its polynomial is clear).
+    ``index=False`` samples every sample of every pair that can fall below (the same result, slower).
     """
     records: list[tuple[np.ndarray, ...]] = []
     count = len(trajs)
