@@ -173,3 +173,13 @@ def test_never_overlap_from_per_point_windows_equals_the_row_by_row_formula():
 
 def _eval_s_at(eval_s, vehicle, point):
     return np.array([eval_s[v][p] for v, p in zip(vehicle, point)])
+
+
+def test_the_sweep_in_small_chunks_finds_the_same_pairs(monkeypatch):
+    rng = np.random.default_rng(12)
+    positions, times = _lattice_vehicles(rng, 10, 2)
+    boxes = spatial.interval_boxes(positions, times)
+    whole = spatial.pair_table(boxes, *spatial.close_pairs(boxes, 2.0, "disk", 1.0))
+    monkeypatch.setattr(spatial, "PAIR_BUDGET", 7)
+    np.testing.assert_array_equal(spatial.pair_table(boxes, *spatial.close_pairs(boxes, 2.0, "disk", 1.0)), whole)
+    assert len(whole) > 7
