@@ -21,8 +21,8 @@ part boxed by its Chebyshev coefficients), and a pair whose boxes, wherever thei
 overlap, stay at least the threshold apart is not sampled: none of its samples could fall below
 it (crossing traffic of 100: about one pair in nine is sampled).
 
-A pair's samples are also taken block by block (the samples inside one of ``SAMPLE_PIECES`` pieces
-of an element of either vehicle), smallest box bound first, and a block whose bound exceeds the
+A pair's samples are also taken block by block (the samples inside one piece of an element of
+either vehicle, about ``SAMPLES_PER_BLOCK`` of them), smallest box bound first, and a block whose bound exceeds the
 smallest sample found (or the threshold) by more than rounding is not sampled: it can hold neither
 the minimum nor a sample below the threshold, so every pair's minimum, its time and the samples
 below the threshold are those of sampling every sample (``index=False``; crossing traffic of 100:
@@ -50,7 +50,8 @@ POINTS_PER_INTERVAL = 50
 SAMPLE_BUDGET = 1_000_000  # gauge samples (pair × sample time) held at once by the pairwise checks
 POLISH_POINTS = 41
 BOX_PIECES = 8  # parts per element whose polynomial boxes rule out far pairs before sampling
-SAMPLE_PIECES = 32  # parts per element whose boxes rule out blocks of a pair's samples
+SAMPLES_PER_BLOCK = 16  # about as many samples per block of a pair's samples (a piece of an element)
+MAX_SAMPLE_PIECES = 32  # and at most as many pieces per element
 OPENING_RANKS = 2  # blocks per pair sampled one rank at a time (smallest bounds first) before all the rest at once
 
 
@@ -337,16 +338,19 @@ class _PieceBoxes:
 
 class _SampleBlocks:
     """Every vehicle's dense samples (its :func:`vehicle_times`, padded as :func:`_pair_gauges` pads
-    them) grouped by the polynomial pieces (``SAMPLE_PIECES`` parts per element) they fall in: a
-    block of a pair's samples is bounded from below by its piece's :meth:`_PieceBoxes.bounds`."""
+    them) grouped by the polynomial pieces they fall in (parts of elements holding about
+    ``SAMPLES_PER_BLOCK`` samples each): a block of a pair's samples is bounded from below by its
+    piece's :meth:`_PieceBoxes.bounds`."""
 
     def __init__(self, trajs: list[Trajectory], curves: list[Interpolant], points_per_interval: int):
         owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
         self.width = max(len(t) for t in owned)
         self.times = np.array([np.pad(t, (0, self.width - len(t)), mode="edge") for t in owned])
         horizon = np.abs(self.times).max(initial=0.0)
+        elements = max(c.coefficients.shape[1] for c in curves)
+        parts = int(np.clip(round(np.mean([len(t) for t in owned]) / (elements * SAMPLES_PER_BLOCK)), 1, MAX_SAMPLE_PIECES))
         # windows wider than the 1e-9 by which a sample may lie outside a horizon and still count
-        self.boxes = _PieceBoxes(curves, SAMPLE_PIECES, 2e-9 + 1e-12 * horizon)
+        self.boxes = _PieceBoxes(curves, parts, 2e-9 + 1e-12 * horizon)
         self.pieces = self.boxes.pieces
         # every vehicle at its own times, once: dims × (N·width), vehicle v's from v·width on
         self.positions = np.concatenate([curve(t) for curve, t in zip(curves, self.times)], axis=1)
