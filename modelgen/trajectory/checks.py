@@ -26,7 +26,7 @@ either vehicle, about ``SAMPLES_PER_BLOCK`` of them), smallest box bound first, 
 smallest sample found (or the threshold) by more than rounding is not sampled: it can hold neither
 the minimum nor a sample below the threshold, so every pair's minimum, its time and the samples
 below the threshold are those of sampling every sample (``index=False``; crossing traffic of 100:
-about one sample in fourteen is taken). Values are summed term by term, each time on its own, so that
+about one sample in nine is taken). Values are summed term by term, each time on its own, so that
 both give the same numbers.
 """
 from __future__ import annotations
