@@ -11,7 +11,7 @@ axis of space–time on which fewest of them overlap, sweeping along it and test
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,7 +120,7 @@ def _sweep(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.maximum(np.searchsorted(ordered, high[order], side="right"), np.arange(1, len(order) + 1))
 
 
-def _ranges(order: np.ndarray, reach_end: np.ndarray):
+def _ranges(order: np.ndarray, reach_end: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """The sweep's candidate pairs as (sorted positions, partner positions), in chunks of :data:`PAIR_BUDGET`."""
     counts = reach_end - np.arange(len(order)) - 1
     total = np.cumsum(counts)
