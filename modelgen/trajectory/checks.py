@@ -404,7 +404,7 @@ def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[
             block = ~done   # every block still wanted, at once
         wanted = block & np.isfinite(bound) & ((bound <= (upper + rounding)[:, None]) | (bound <= floor))
         done |= wanted
-        pair, block = np.nonzero(wanted)
+        pair, block = _by_other_vehicle(blocks, first, second, *np.nonzero(wanted))
         if not len(pair):
             continue
         ratio, number, count = _block_samples(trajs, spec, curves, blocks, first, second, pair, block)
@@ -452,32 +452,37 @@ def _block_samples(trajs: list[Trajectory], spec: SeparationSpec, curves: list[I
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The gauge ratios of the samples of the given (pair, block)s, block after block, each
     sample's number within its pair (``side·width + position``, the order of :func:`_pair_gauges`)
-    and each block's number of samples."""
+    and each block's number of samples. The blocks must be sorted by the vehicle that is not theirs
+    (:func:`_by_other_vehicle`), which is evaluated run by run."""
     side, piece = np.divmod(block, blocks.pieces)
     vehicle = np.where(side == 0, first[pair], second[pair])
+    other = np.where(side == 0, second[pair], first[pair])
     start, count = blocks.begin[vehicle, piece], blocks.end[vehicle, piece] - blocks.begin[vehicle, piece]
     position = np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())
-    owner = np.repeat(pair, count)
-    number = np.repeat(side, count) * blocks.width + position
-    mine = np.repeat(vehicle, count)
-    times = blocks.times[mine, position]
-    a, b = first[owner], second[owner]
-    alive = (times >= np.maximum(blocks.start[a], blocks.start[b])) & (times <= np.minimum(blocks.stop[a], blocks.stop[b]))
-    own = np.take(blocks.positions, mine * blocks.width + position, axis=1)   # the block's vehicle at its own times
-    other = _at_times(curves, np.where(mine == a, b, a), times)                # the other vehicle there
-    first_side = np.repeat(side, count) == 0
-    difference = np.where(first_side, own, other) - np.where(first_side, other, own)
+    number = np.repeat(side * blocks.width, count) + position
+    flat = np.repeat(vehicle * blocks.width, count) + position        # the block's vehicle's sample, flat
+    times = blocks.times.reshape(-1)[flat]
+    a, b = first[pair], second[pair]
+    alive = ((times >= np.repeat(np.maximum(blocks.start[a], blocks.start[b]), count))
+             & (times <= np.repeat(np.minimum(blocks.stop[a], blocks.stop[b]), count)))
+    own = np.take(blocks.positions, flat, axis=1)                     # the block's vehicle at its own times
+    there = np.empty_like(own)                                        # the other vehicle at those times
+    ends = np.cumsum(count)
+    runs = np.flatnonzero(np.diff(other, prepend=-1))
+    for begin, stop in zip(runs, np.append(runs[1:], len(other))):
+        rows = slice(ends[begin] - count[begin], ends[stop - 1])
+        there[:, rows] = curves[other[begin]](times[rows])
+    first_side = np.repeat(side == 0, count)
+    difference = np.where(first_side, own, there) - np.where(first_side, there, own)
     return np.where(alive, _leading_gauge(zone_shape(spec), difference), np.inf), number, count
 
 
-def _at_times(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Vehicle ``vehicle[i]`` at time ``times[i]``: dims × len(times), one call per vehicle."""
-    out = np.empty((curves[0].rows, len(times))) if curves else np.empty((0, len(times)))
-    order = np.argsort(vehicle, kind="stable")
-    ids, starts = np.unique(vehicle[order], return_index=True)
-    for v, rows in zip(ids, np.split(order, starts[1:])):
-        out[:, rows] = curves[v](times[rows])
-    return out
+def _by_other_vehicle(blocks: _SampleBlocks, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
+                      block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (pair, block)s sorted by the vehicle whose samples they are not, as :func:`_block_samples` needs them."""
+    other = np.where(block < blocks.pieces, second[pair], first[pair])
+    order = np.argsort(other, kind="stable")
+    return pair[order], block[order]
 
 
 def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray, second: np.ndarray,
