@@ -48,6 +48,7 @@ CHUNK_ROWS = 65536
 SHRINK = 1.0 - 1e-12  # y_s a hair inside the boundary of A°, so rounding cannot push it out
 TIME_SAFETY = 1.0 + 1e-9  # slack on the time-only certificate's smallest corner value
 ROUNDING = 4.0 * np.finfo(float).eps  # per term of a dot product, in the verification
+MARGIN = 1e-6  # certificates hold with y·z ≥ 1 + MARGIN at the corners
 
 
 class Kind(IntEnum):
@@ -95,15 +96,15 @@ def never_overlap(pairs: np.ndarray, eval_s: Sequence[np.ndarray], t0: np.ndarra
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
     s, offset = _flatten([np.asarray(v, dtype=float) for v in eval_s])
     t0, t_min, t_max = (np.asarray(v, dtype=float) for v in (t0, duration_min, duration_max))
+    owner = np.repeat(np.arange(len(offset)), [len(v) for v in eval_s])
+    earliest, latest = t0[owner] + s * t_min[owner], t0[owner] + s * t_max[owner]   # per point, then gathered per row
     a, b, k, j = pairs.T
     ia, ib = offset[a] + k, offset[b] + j
-    earliest_a, latest_a = t0[a] + s[ia] * t_min[a], t0[a] + s[ia + 1] * t_max[a]
-    earliest_b, latest_b = t0[b] + s[ib] * t_min[b], t0[b] + s[ib + 1] * t_max[b]
-    return (earliest_a > latest_b + eps) | (earliest_b > latest_a + eps)
+    return (earliest[ia] > latest[ib + 1] + eps) | (earliest[ib] > latest[ia + 1] + eps)
 
 
 def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
-            distance: float, margin: float = 1e-6) -> Certificates:
+            distance: float, margin: float = MARGIN) -> Certificates:
     """A dual ``y`` per row with ``y·z_pq ≥ 1 + margin`` at the four corners and ``y_s ∈ A°``.
 
     ``positions[a]`` has shape ``(dim, ne_a)`` and ``times[a]`` shape ``(ne_a,)`` (increasing). The

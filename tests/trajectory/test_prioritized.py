@@ -55,3 +55,15 @@ def test_each_vehicle_avoids_the_ones_before_it_and_keeps_their_plans(tmp_path):
 def test_an_unknown_planner_is_refused():
     with pytest.raises(ModelgenError, match="unknown planner 'greedy'"):
         solve_scenario("table1_case1", SolveOptions(planner="greedy"))
+
+
+def test_the_indexed_certification_matches_every_pair_with_fixed_vehicles():
+    from modelgen.trajectory import allpairs, rounds
+
+    sc = schema.load("table1_case3")
+    prob = problem.build(sc, pairs=np.zeros((0, 4)), fixed=frozenset({0, 2}))
+    guesses = pipeline.initial_guesses(sc)
+    indexed, every = rounds.certification(prob, guesses), allpairs.certification(prob, guesses)
+    assert (indexed.in_nlp, indexed.proved, indexed.certified) == (every.in_nlp, every.proved, every.certified)
+    np.testing.assert_array_equal(indexed.uncertified, every.uncertified)
+    assert not ((indexed.outside[:, 0] == 0) & (indexed.outside[:, 1] == 2)).any()   # two fixed vehicles
