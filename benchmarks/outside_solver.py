@@ -63,7 +63,7 @@ def solve_recording(n: int, seed: int) -> tuple[Any, list[tuple[str, tuple, dict
         setattr(module, name, recorder(name))
     try:
         with tempfile.TemporaryDirectory(prefix="outside-solver-") as out:
-            result = solve_scenario(build("crossing", n=n, seed=seed), SolveOptions(out_dir=out, plots=False))
+            result = solve_scenario(build("crossing", n=n, seed=seed), SolveOptions(out_dir=out))
     finally:
         for name, module in modules.items():
             setattr(module, name, originals[name])
