@@ -1,5 +1,5 @@
 # Build of the AMPL-interfaced Ipopt driver.  `bash setup.sh` runs this; by hand:
-#   make -j2                      -> bin/ipopt, bin/nlcheck and bin/ldltcheck
+#   make -j2                      -> bin/ipopt, bin/nlcheck, bin/ldltcheck and bin/kktfactor
 #   make sanitize                 -> build-san/nlcheck and build-san/ipopt with ASan + UBSan (clang++)
 #   make fuzz                     -> build-fuzz/fuzz_reader (libFuzzer, clang++)
 CXX      ?= g++
@@ -9,14 +9,14 @@ IPOPT_INC ?= /usr/include/coin
 LDLIBS   ?= -lipopt -lamd -lldl -lmetis -lblas
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
+DRV  = src/kkt_dump.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
-all: bin/ipopt bin/nlcheck bin/ldltcheck
+all: bin/ipopt bin/nlcheck bin/ldltcheck bin/kktfactor
 
 build/%.o: src/%.cpp $(HDRS)
 	@mkdir -p build
-	$(CXX) $(CXXFLAGS) -pthread -I$(IPOPT_INC) -DHAVE_CSTDDEF -c $< -o $@
+	$(CXX) $(CXXFLAGS) -pthread -I$(IPOPT_INC) -DHAVE_CSTDDEF -I/usr/include/mumps_seq -c $< -o $@
 
 bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 	@mkdir -p bin
@@ -25,6 +25,11 @@ bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 bin/ldltcheck: build/ldlt.o build/supernodal.o build/ldltcheck.o
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis -lblas
+
+# factorizes KKT dumps offline with ldlt, MUMPS, SPRAL or PARDISO (the last two opened at run time)
+bin/kktfactor: build/ldlt.o build/supernodal.o build/kkt_dump.o build/kktfactor.o
+	@mkdir -p bin
+	$(CXX) $(CXXFLAGS) -o $@ $^ -ldmumps_seq -lamd -lldl -lmetis -lblas -ldl
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-pkgs=(coinor-libipopt-dev libsuitesparse-dev libmetis-dev liblapack-dev libblas-dev libopenblas0-serial g++ make)
+pkgs=(coinor-libipopt-dev libmumps-seq-dev libsuitesparse-dev libmetis-dev liblapack-dev libblas-dev libopenblas0-serial g++ make)
 if [ "${1:-}" = "--with-clang" ]; then pkgs+=(clang libclang-rt-14-dev); fi
 bash apt-missing.sh solver_bin/setup "${pkgs[@]}"
 

@@ -414,6 +414,8 @@ void SparseLDLT::symbolic() {
   pattern_.assign(n, 0);
   lp_.assign(n + 1, 0);
   ldl_symbolic(n, cp_.data(), ci_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(), nullptr, nullptr);
+  factor_flops_ = 0.0;
+  for (int c : lnz_) factor_flops_ += static_cast<double>(c) * c + 2.0 * c;
   if (kernel_ == Kernel::supernodal) {
     supernodal_.analyse(n, cp_, ci_, parent_, lnz_);
     li_.clear();

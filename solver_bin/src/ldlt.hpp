@@ -60,6 +60,10 @@ class SparseLDLT {
   void solve(double* b) const;
   // Entries of L of the current order (for statistics and tests).
   long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
+  // Floating-point operations of one numeric factorization in the current order: the sum over
+  // the columns of L of c^2 + 2c, c the entries below the diagonal (c divisions and c(c+1)/2
+  // multiply-adds).
+  double factor_flops() const { return factor_flops_; }
   // Orders chosen so far (the first, and every re-order), and the wall seconds they took
   // (ordering, symbolic analysis and supernode set-up).
   long orders() const { return orders_; }
@@ -100,6 +104,7 @@ class SparseLDLT {
   int reorders_ = 0;
   long orders_ = 0;
   double order_seconds_ = 0.0;
+  double factor_flops_ = 0.0;
   int unmatched_ = 0;                     // zero-diagonal nodes without a partner in a METIS order
   int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
   Ordering ordering_ = Ordering::amd;

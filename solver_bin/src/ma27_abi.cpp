@@ -1,10 +1,12 @@
 // ma27_abi.cpp - MA27ID/AD/BD/CD entry points over SparseLDLT (see ma27_abi.hpp).
 #include "ma27_abi.hpp"
 
+#include <algorithm>
 #include <memory>
 #include <vector>
 
 #include "HSLLoader.h"
+#include "kkt_dump.hpp"
 #include "ldlt.hpp"
 #include "stopwatch.hpp"
 
@@ -12,8 +14,7 @@ namespace nlsolve {
 
 namespace {
 
-SparseLDLT::Ordering g_ordering = SparseLDLT::Ordering::amd;
-SparseLDLT::Kernel g_kernel = SparseLDLT::Kernel::automatic;
+LdltSetup g_setup;
 LdltStats g_stats;
 
 std::vector<std::unique_ptr<SparseLDLT>>& factors() {
@@ -41,8 +42,8 @@ void ldlt_ma27ad(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, ip
     col[k] = icn[k] - 1;
   }
   auto f = std::make_unique<SparseLDLT>();
-  f->set_ordering(g_ordering);
-  f->set_kernel(g_kernel);
+  f->set_ordering(g_setup.ordering);
+  f->set_kernel(g_setup.kernel);
   if (*n < 1 || !f->set_pattern(*n, *nz, row.data(), col.data())) {
     info[0] = *iflag = 1;   // MA27: an index out of range
     return;
@@ -67,6 +68,14 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   }
   iw[0] = ikeep[0];
   *maxfrt = 1;
+  const long number = g_stats.factorizations + 1;
+  const auto& at = g_setup.dump_at;
+  if (!g_setup.dump_prefix.empty() && std::find(at.begin(), at.end(), number) != at.end()) {
+    std::string err;
+    const std::string path = g_setup.dump_prefix + "-" + std::to_string(number) + ".kkt";
+    if (!write_kkt_dump(path, *n, g_setup.constraints, number, *nz, irn, icn, a, err))
+      std::fprintf(stderr, "ipopt: kkt_dump: %s\n", err.c_str());
+  }
   const long orders = f->orders();
   const double order_seconds = f->order_seconds();
   SparseLDLT::Status st;
@@ -79,6 +88,8 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   ++g_stats.factorizations;
   g_stats.singular += st != SparseLDLT::Status::ok;
   g_stats.factor_entries = f->factor_entries();
+  g_stats.factor_flops = f->factor_flops();
+  g_stats.total_flops += f->factor_flops();
   g_stats.ordering = f->chosen_ordering() == SparseLDLT::Ordering::metis ? "metis" : "amd";
   g_stats.kernel = f->chosen_kernel() == SparseLDLT::Kernel::supernodal ? "supernodal" : "simplicial";
   info[0] = st == SparseLDLT::Status::ok ? 0 : 3;
@@ -97,12 +108,21 @@ void ldlt_ma27cd(ipfint* n, double* a, ipfint* la, ipfint* iw, ipfint* liw, doub
 
 }  // namespace
 
-void register_ldlt_as_ma27(SparseLDLT::Ordering ordering, SparseLDLT::Kernel kernel) {
-  g_ordering = ordering;
-  g_kernel = kernel;
+void register_ldlt_as_ma27(const LdltSetup& setup) {
+  g_setup = setup;
   LSL_setMA27(ldlt_ma27ad, ldlt_ma27bd, ldlt_ma27cd, ldlt_ma27id);
 }
 
 LdltStats ldlt_stats() { return g_stats; }
+
+void print_ldlt_summary(std::FILE* out) {
+  const LdltStats& s = g_stats;
+  if (s.factorizations == 0) return;
+  std::fprintf(out,
+               "ldlt summary: factorizations=%ld singular=%ld orders=%ld symbolic_s=%.6f numeric_s=%.6f solves=%ld "
+               "solve_s=%.6f factor_entries=%ld factor_flops=%.6g total_flops=%.6g ordering=%s kernel=%s\n",
+               s.factorizations, s.singular, s.orders, s.order_seconds, s.factor_seconds - s.order_seconds, s.solves,
+               s.solve_seconds, s.factor_entries, s.factor_flops, s.total_flops, s.ordering, s.kernel);
+}
 
 }  // namespace nlsolve

@@ -206,7 +206,8 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
        << ", \"ldlt_orders\": " << ls.orders << ", \"ldlt_solves\": " << ls.solves
        << ", \"ldlt_factor_s\": " << ls.factor_seconds << ", \"ldlt_order_s\": " << ls.order_seconds
        << ", \"ldlt_solve_s\": " << ls.solve_seconds
-       << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_ordering\": \"" << ls.ordering << "\""
+       << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_factor_flops\": " << ls.factor_flops
+       << ", \"ldlt_total_flops\": " << ls.total_flops << ", \"ldlt_ordering\": \"" << ls.ordering << "\""
        << ", \"ldlt_kernel\": \"" << ls.kernel << "\"";
   os << "}\n";
 }
@@ -216,7 +217,15 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
 bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions& opt, StopState& stop,
                LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = make_application(opt.ldlt);
-  if (opt.ldlt) register_ldlt_as_ma27(opt.ldlt_ordering, opt.ldlt_kernel);
+  if (opt.ldlt) {
+    LdltSetup setup;
+    setup.ordering = opt.ldlt_ordering;
+    setup.kernel = opt.ldlt_kernel;
+    setup.dump_prefix = opt.kkt_dump;
+    setup.dump_at = opt.kkt_dump_at;
+    setup.constraints = P.m;
+    register_ldlt_as_ma27(setup);
+  }
   // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
   std::string optfile = "ipopt.opt";
   DriverOptions passed = opt;
@@ -246,6 +255,14 @@ bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions
     rs = Ipopt::Unrecoverable_Exception;
   }
   return true;
+}
+
+// print_level=0 among the options given: Ipopt prints nothing, and neither does the driver's summary.
+bool silenced(const DriverOptions& opt) {
+  bool silent = false;
+  for (const auto& kv : opt.ipopt)
+    if (kv.first == "print_level") silent = kv.second == "0";
+  return silent;
 }
 
 void usage() {
@@ -437,6 +454,7 @@ int main(int argc, char** argv) {
     double ts = steady_seconds();
     if (!run_ipopt(P, ev, sign, opt, stop, last, st, res, rs)) return 1;
     t_solve = steady_seconds() - ts;
+    if (opt.ldlt && !silenced(opt)) print_ldlt_summary(stdout);
     code = solve_code(res, rs, stop, msg);
     if (!res.finalized) {
       bool binary = false;

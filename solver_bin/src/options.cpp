@@ -1,10 +1,12 @@
 // options.cpp - option words and their hand-over to Ipopt.
 #include "options.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstdio>
 #include <sstream>
+#include <sys/stat.h>
 
 namespace nlsolve {
 
@@ -124,6 +126,31 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
         err = "ldlt_kernel must be auto, simplicial or supernodal, got '" + v + "'";
         return false;
       }
+    } else if (k == "kkt_dump") {
+      const size_t slash = v.rfind('/');
+      const std::string folder = slash == std::string::npos ? "." : v.substr(0, std::max<size_t>(slash, 1));
+      struct stat info;
+      if (v.empty() || v.back() == '/' || stat(folder.c_str(), &info) != 0 || !S_ISDIR(info.st_mode)) {
+        err = "kkt_dump needs a file prefix in an existing folder, got '" + v + "'";
+        return false;
+      }
+      opt.kkt_dump = v;
+    } else if (k == "kkt_dump_at") {
+      opt.kkt_dump_at.clear();
+      std::stringstream list(v);
+      std::string item;
+      long at;
+      while (std::getline(list, item, ','))
+        if (to_int(item, at) && at >= 1) {
+          opt.kkt_dump_at.push_back(at);
+        } else {
+          err = "kkt_dump_at must list factorization numbers >= 1, separated by commas, got '" + v + "'";
+          return false;
+        }
+      if (opt.kkt_dump_at.empty()) {
+        err = "kkt_dump_at must list factorization numbers >= 1, separated by commas, got '" + v + "'";
+        return false;
+      }
     } else if (k == "outlev") {
       opt.ipopt.push_back({"print_level", v});
     } else if (k == "maxit") {
@@ -139,8 +166,17 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       opt.ipopt.push_back({k, v});
     }
   }
+  if (!opt.kkt_dump.empty() && !opt.ldlt) {
+    err = "kkt_dump needs linear_solver=ldlt: the matrices are taken where ldlt receives them";
+    return false;
+  }
   // MC19 scaling belongs to HSL and is not there with ldlt; an explicit choice still wins
   if (opt.ldlt) opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
+  // MUMPS' automatic choice (7) takes SCOTCH on many files, whose fill differs from run to run;
+  // AMF gives every run of a file the same factors (Debian's MUMPS has no METIS)
+  const bool pivot_order_given = std::any_of(opt.ipopt.begin(), opt.ipopt.end(),
+                                             [](const auto& kv) { return kv.first == "mumps_pivot_order"; });
+  if (!opt.ldlt && !pivot_order_given) opt.ipopt.insert(opt.ipopt.begin(), {"mumps_pivot_order", "2"});
   return true;
 }
 
@@ -155,6 +191,8 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
       {"linear_solver", "Ipopt's linear_solver, plus ldlt: the driver's sparse LDL^T"},
       {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
       {"ldlt_kernel", "numeric kernel of ldlt: auto, simplicial or supernodal"},
+      {"kkt_dump", "with ldlt: write KKT matrices to PREFIX-K.kkt (K: the factorization number)"},
+      {"kkt_dump_at", "factorizations kkt_dump writes, comma-separated (default 1)"},
   };
   for (const auto& kv : own) std::fprintf(out, "%-36s %s\n", kv[0], kv[1]);
   for (const auto& kv : app.RegOptions()->RegisteredOptionsList()) {

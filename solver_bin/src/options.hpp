@@ -20,6 +20,8 @@ struct DriverOptions {
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
   SparseLDLT::Kernel ldlt_kernel = SparseLDLT::Kernel::automatic;   // ldlt_kernel=auto|simplicial|supernodal
+  std::string kkt_dump;         // kkt_dump=PREFIX: write the KKT matrices of kkt_dump_at to PREFIX-K.kkt
+  std::vector<long> kkt_dump_at{1};   // kkt_dump_at=K[,K...]: 1-based factorization numbers
   bool halt_on_error = false;   // halt_on_ampl_error=yes: an evaluation error ends the run (exit 1, no .sol)
   std::vector<std::pair<std::string, std::string>> ipopt;   // passed on to Ipopt, in order
 };
