@@ -2,8 +2,8 @@
 
 The matrices: the pipeline's first round of crossing traffic (``generators.crossing(n, seed=0)``)
 and of a ring, in its default setting, with the driver's ``kkt_dump`` writing the ``--at``-th
-factorization of that round (the first round's dumps stay: the driver never overwrites one, and
-the pipeline is stopped by ``--dump-time`` seconds). Each matrix is then factorized by
+factorization of that round (the round's iteration limit is set to ``--at``, which ends the
+pipeline there; ``--dump-time`` seconds bound it). Each matrix is then factorized by
 ``solver_bin/bin/kktfactor`` with every solver and ordering below, in a process of its own, best of
 ``--repeat``: ``ldlt`` and MUMPS (Debian's sequential build, no METIS) on one core; SPRAL SSIDS
 (``cmeel-spral``) and MKL PARDISO (``mkl``, symmetric indefinite) with 1 and 2 OpenMP threads.
@@ -81,7 +81,9 @@ def dump(case: str, at: int, work: Path, seconds: float) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     kind, n = case.rsplit("_", 1)
     scenario = generate(kind, n=int(n), **({"seed": 0} if kind == "crossing" else {}))
-    options = {"linear_solver": "ldlt", "kkt_dump": str(folder / case), "kkt_dump_at": f"1,{at}"}
+    # every iteration factorizes at least once, so the first round reaches factorization `at` by
+    # iteration `at`, and its iteration limit ends the pipeline there
+    options = {"linear_solver": "ldlt", "kkt_dump": str(folder / case), "kkt_dump_at": f"1,{at}", "max_iter": at}
     solve_scenario(scenario, SolveOptions(out_dir=folder / "run", solver_options=options, time_limit=seconds,
                                           plots=False))
     if not path.exists():
