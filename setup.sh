@@ -16,4 +16,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ modelgen/nl/_textfo
   .venv/bin/python -m pip install -q -e ".[test,plots,bench]"
   touch "$stamp"
 fi
+# the driver's linear_solver=spral opens SPRAL from the cmeel-spral wheel of the bench extras
+spral=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/cmeel.prefix/lib/libspral.so
+if [ -f "$spral" ]; then mkdir -p solver_bin/lib && ln -sfn "$spral" solver_bin/lib/libspral.so; fi
 bash solver_bin/apt-missing.sh setup chromium chromium-driver

@@ -7,10 +7,13 @@ pipeline there; ``--dump-time`` seconds bound it). Each matrix is then factorize
 ``solver_bin/bin/kktfactor`` with every solver and ordering below, in a process of its own, best of
 ``--repeat``: ``ldlt`` and MUMPS (Debian's sequential build, no METIS) on one core; SPRAL SSIDS
 (``cmeel-spral``) and MKL PARDISO (``mkl``, symmetric indefinite) with 1 and 2 OpenMP threads.
+``ldlt`` chooses its order on the round's first matrix and factorizes the dumped one in that order,
+as in a solve (the first factorization decides which diagonals are zero); ``ldlt*`` is the same
+with the order chosen on the dumped matrix itself, which a solve does not do.
 
 Per matrix and solver: the analysis and the numeric factorization seconds (the second
-factorization of the analysed pattern, which Ipopt repeats every iteration), their ratio to
-``ldlt`` with METIS measured in the same run, the entries of L (with D), the negative eigenvalues
+factorization of the analysed pattern, which Ipopt repeats every iteration), their ratio to the
+faster of ``ldlt``'s two orderings measured in the same run, the entries of L (with D), the negative eigenvalues
 less the constraints (0 when the inertia is that of a regular KKT system; every solver that
 factorizes accurately finds the same number) and the relative residual of one solve without
 refinement.
@@ -19,7 +22,7 @@ refinement.
                                     [--repeat 3] [--work DIR] [--dump-time 60]
 
 The last line is ``fastest numeric factorization: <solver> on <k> of <n> matrices; best other / ldlt
-(geometric mean): <r>x``.
+(geometric mean, where ldlt factorizes): <r>x`` (``ldlt*`` is not counted).
 """
 from __future__ import annotations
 
@@ -41,11 +44,11 @@ REPO = Path(__file__).resolve().parents[1]
 KKTFACTOR = REPO / "solver_bin" / "bin" / "kktfactor"
 CASES = ["crossing_100", "crossing_200", "crossing_400", "ring_50"]
 # (solver, ordering, threads); ldlt and MUMPS are sequential here
-CONFIGURATIONS = ([("ldlt", o, 1) for o in ("metis", "amd")]
+CONFIGURATIONS = ([("ldlt", o, 1) for o in ("metis", "amd")] + [("ldlt*", o, 1) for o in ("metis", "amd")]
                   + [("mumps", o, 1) for o in ("amd", "amf", "pord", "scotch")]
                   + [(s, o, t) for t in (1, 2) for s, orders in (("spral", ("metis", "amd", "matching")),
                                                                 ("pardiso", ("metis", "amd"))) for o in orders])
-REFERENCE = ("ldlt", "metis", 1)
+REFERENCES = [("ldlt", "metis", 1), ("ldlt", "amd", 1)]   # ratios are to the faster of the two
 
 
 def parse_arguments() -> argparse.Namespace:
@@ -73,7 +76,8 @@ def libraries() -> dict[str, str]:
 
 
 def dump(case: str, at: int, work: Path, seconds: float) -> Path:
-    """The dump of factorization ``at`` of the case's first round, made by the pipeline if missing."""
+    """The dump of factorization ``at`` of the case's first round, made by the pipeline if missing
+    (with the round's first factorization beside it, ``-1.kkt``)."""
     folder = work / case
     path = folder / f"{case}-{at}.kkt"
     if path.exists():
@@ -92,12 +96,15 @@ def dump(case: str, at: int, work: Path, seconds: float) -> Path:
     return path
 
 
-def factorize(path: Path, solver: str, ordering: str, threads: int, repeat: int, env: dict[str, str]) -> dict:
-    """One kktfactor run: its JSON line."""
+def factorize(path: Path, first: Path, solver: str, ordering: str, threads: int, repeat: int,
+              env: dict[str, str]) -> dict:
+    """One kktfactor run: its JSON line (``ldlt`` ordered on ``first``, ``ldlt*`` on ``path``)."""
     environment = {**os.environ, **env, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads),
                    "OPENBLAS_NUM_THREADS": "1"}
-    run = subprocess.run([str(KKTFACTOR), str(path), solver, ordering, str(repeat)], capture_output=True, text=True,
-                         env=environment)
+    command = [str(KKTFACTOR), str(path), solver.rstrip("*"), ordering, str(repeat)]
+    if solver == "ldlt":
+        command.append(str(first))
+    run = subprocess.run(command, capture_output=True, text=True, env=environment)
     if run.returncode != 0:
         return {"solver": solver, "ordering": ordering, "failed": run.stderr.strip()[-200:] or f"exit {run.returncode}"}
     return json.loads(run.stdout)
@@ -105,7 +112,8 @@ def factorize(path: Path, solver: str, ordering: str, threads: int, repeat: int,
 
 def table(case: str, rows: dict[tuple, dict]) -> list[str]:
     """The lines of one matrix's table."""
-    reference = rows[REFERENCE]
+    reference = min((rows[c] for c in REFERENCES if rows[c].get("ok")), key=lambda r: r["factor_s"],
+                    default={"ok": False, "factor_s": math.nan, "analyse_s": math.nan})
     first = next(iter(rows.values()))
     lines = [f"\n{case}: {first.get('n', '?')} rows, {first.get('entries_a', '?')} entries, "
              f"{first.get('constraints', '?')} constraints",
@@ -115,7 +123,7 @@ def table(case: str, rows: dict[tuple, dict]) -> list[str]:
         if "failed" in r:
             lines.append(f"{solver:<8} {ordering:<9} {threads:>3}  failed: {r['failed']}")
             continue
-        ratio = r["factor_s"] / reference["factor_s"] if reference.get("ok") else math.nan
+        ratio = r["factor_s"] / reference["factor_s"]
         total = (r["analyse_s"] + r["factor_s"]) / (reference["analyse_s"] + reference["factor_s"])
         negatives = r["negatives"] - r["constraints"] if r["negatives"] >= 0 else "-"
         residual = f"{r['residual']:.1e}" if r["residual"] >= 0 else "-"
@@ -133,20 +141,20 @@ def main() -> None:
     winners, others = [], []
     for case in args.cases:
         path = dump(case, args.at, args.work, args.dump_time)
-        rows = {c: factorize(path, *c, args.repeat, env) for c in CONFIGURATIONS}
+        first = path.with_name(f"{case}-1.kkt")
+        rows = {c: factorize(path, first, *c, args.repeat, env) for c in CONFIGURATIONS}
         print("\n".join(table(f"{case}, factorization {args.at} of round 1", rows)), flush=True)
-        good = {c: r for c, r in rows.items() if "failed" not in r and r["ok"]}
-        if REFERENCE not in good:
-            continue
+        good = {c: r for c, r in rows.items() if "failed" not in r and r["ok"] and c[0] != "ldlt*"}
         fastest = min(good, key=lambda c: good[c]["factor_s"])
         winners.append(fastest[0])
-        best_other = min(r["factor_s"] for c, r in good.items() if c[0] != "ldlt")
-        others.append(best_other / good[REFERENCE]["factor_s"])
+        ldlt = [good[c]["factor_s"] for c in REFERENCES if c in good]
+        if ldlt:
+            others.append(min(r["factor_s"] for c, r in good.items() if c[0] != "ldlt") / min(ldlt))
     counts = {s: winners.count(s) for s in set(winners)}
     leader = max(counts, key=counts.get) if counts else "none"
     mean = math.exp(sum(map(math.log, others)) / len(others)) if others else math.nan
     print(f"\nfastest numeric factorization: {leader} on {counts.get(leader, 0)} of {len(winners)} matrices; "
-          f"best other / ldlt (geometric mean): {mean:.2f}x")
+          f"best other / ldlt (geometric mean, where ldlt factorizes): {mean:.2f}x")
 
 
 if __name__ == "__main__":

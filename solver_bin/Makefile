@@ -6,10 +6,10 @@ CXX      ?= g++
 OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
-LDLIBS   ?= -lipopt -lamd -lldl -lmetis -lblas
+LDLIBS   ?= -lipopt -lamd -lldl -lmetis -lblas -ldl
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/kkt_dump.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
+DRV  = src/kkt_dump.cpp src/factor_stats.cpp src/ssids_api.cpp src/spral_abi.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
 all: bin/ipopt bin/nlcheck bin/ldltcheck bin/kktfactor
@@ -27,7 +27,7 @@ bin/ldltcheck: build/ldlt.o build/supernodal.o build/ldltcheck.o
 	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis -lblas
 
 # factorizes KKT dumps offline with ldlt, MUMPS, SPRAL or PARDISO (the last two opened at run time)
-bin/kktfactor: build/ldlt.o build/supernodal.o build/kkt_dump.o build/kktfactor.o
+bin/kktfactor: build/ldlt.o build/supernodal.o build/kkt_dump.o build/ssids_api.o build/kktfactor.o
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS) -o $@ $^ -ldmumps_seq -lamd -lldl -lmetis -lblas -ldl
 

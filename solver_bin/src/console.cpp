@@ -1,4 +1,4 @@
-// console.cpp - the console journal that names ldlt in Ipopt's log (see console.hpp).
+// console.cpp - the console journal that names ldlt or spral in Ipopt's log (see console.hpp).
 #include "console.hpp"
 
 #include <cstdarg>
@@ -11,7 +11,8 @@ namespace {
 
 class RenamingConsole : public Ipopt::Journal {
  public:
-  RenamingConsole() : Ipopt::Journal("console", Ipopt::J_ITERSUMMARY) {}
+  explicit RenamingConsole(const std::string& name)
+      : Ipopt::Journal("console", Ipopt::J_ITERSUMMARY), named_("linear solver " + name) {}
 
  protected:
   void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* str) override { write(str); }
@@ -32,21 +33,23 @@ class RenamingConsole : public Ipopt::Journal {
 
  private:
   // The banner is the one line that names the linear solver; every other line passes unchanged.
-  static void write(std::string text) {
-    static const std::string ma27 = "linear solver ma27", ldlt = "linear solver ldlt";
+  void write(std::string text) const {
+    static const std::string ma27 = "linear solver ma27";
     const size_t at = text.find(ma27);
-    if (at != std::string::npos) text.replace(at, ma27.size(), ldlt);
+    if (at != std::string::npos) text.replace(at, ma27.size(), named_);
     std::fputs(text.c_str(), stdout);
   }
+
+  std::string named_;
 };
 
 }  // namespace
 
-Ipopt::SmartPtr<Ipopt::IpoptApplication> make_application(bool ldlt) {
-  if (!ldlt) return new Ipopt::IpoptApplication();
+Ipopt::SmartPtr<Ipopt::IpoptApplication> make_application(const std::string& name) {
+  if (name.empty()) return new Ipopt::IpoptApplication();
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(false);
   // named "console", so Initialize and every solve set its levels from print_level
-  Ipopt::SmartPtr<Ipopt::Journal> console = new RenamingConsole();
+  Ipopt::SmartPtr<Ipopt::Journal> console = new RenamingConsole(name);
   console->SetAllPrintLevels(Ipopt::J_ITERSUMMARY);
   console->SetPrintLevel(Ipopt::J_DBG, Ipopt::J_NONE);
   app->Jnlst()->AddJournal(console);

@@ -61,6 +61,15 @@ bool write_kkt_dump(const std::string& path, int n, int constraints, long factor
   return true;
 }
 
+void dump_if_listed(const KktDumpSetup& setup, long number, int n, long nz, const int* irn, const int* icn,
+                    const double* a) {
+  if (setup.prefix.empty() || std::find(setup.at.begin(), setup.at.end(), number) == setup.at.end()) return;
+  std::string err;
+  const std::string path = setup.prefix + "-" + std::to_string(number) + ".kkt";
+  if (!write_kkt_dump(path, n, setup.constraints, number, nz, irn, icn, a, err))
+    std::fprintf(stderr, "ipopt: kkt_dump: %s\n", err.c_str());
+}
+
 bool read_kkt_dump(const std::string& path, KktMatrix& m, std::string& err) {
   std::ifstream is(path, std::ios::binary);
   if (!is) {

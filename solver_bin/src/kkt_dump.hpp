@@ -30,6 +30,17 @@ struct KktMatrix {
 // set when the file exists or cannot be written.
 bool write_kkt_dump(const std::string& path, int n, int constraints, long factorization, long nz,
                     const int* irn, const int* icn, const double* a, std::string& err);
+// Which factorizations a solve writes (kkt_dump, kkt_dump_at) and its constraint count.
+struct KktDumpSetup {
+  std::string prefix;         // empty: no dumps
+  std::vector<long> at;       // 1-based factorization numbers
+  int constraints = 0;
+};
+// Writes factorization `number` to PREFIX-number.kkt when setup lists it (a failure is one line on
+// stderr: the solve goes on).
+void dump_if_listed(const KktDumpSetup& setup, long number, int n, long nz, const int* irn, const int* icn,
+                    const double* a);
+
 // Reads a file written by write_kkt_dump; returns false with err naming the file and the problem.
 bool read_kkt_dump(const std::string& path, KktMatrix& m, std::string& err);
 

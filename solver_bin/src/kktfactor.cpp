@@ -2,8 +2,10 @@
 // and prints one JSON line: analysis, factorization and solve seconds (best of the repeats), the
 // entries of the factor, the negative eigenvalues and the relative residual of one solve.
 //
-//   kktfactor FILE SOLVER ORDERING [REPEATS]
-//     ldlt    amd|metis                  the driver's SparseLDLT (static pivots)
+//   kktfactor FILE SOLVER ORDERING [REPEATS [FIRST]]
+//     ldlt    amd|metis                  the driver's SparseLDLT (static pivots); with FIRST, a dump of
+//                                        the same pattern, its order is chosen on FIRST's values, as in
+//                                        a solve, where the first factorization decides it
 //     mumps   amd|amf|scotch|pord|qamd   Debian's sequential MUMPS, the options Ipopt 3.11 sets
 //     spral   metis|amd|matching         SPRAL SSIDS, loaded from $SPRAL_LIBRARY
 //     pardiso amd|metis                  MKL PARDISO (mtype -2), loaded from $MKL_LIBRARY
@@ -23,10 +25,10 @@
 #include <vector>
 
 #include <dmumps_c.h>
-#include <suitesparse/amd.h>
 
 #include "kkt_dump.hpp"
 #include "ldlt.hpp"
+#include "ssids_api.hpp"
 
 using namespace nlsolve;
 
@@ -105,27 +107,8 @@ struct Run {
   std::vector<double> x;  // the solution of the one solve
 };
 
-// AMD order of the pattern of a (order[k]: the position of node k in the elimination).
-std::vector<int> amd_positions(const Csc& a) {
-  const int n = a.n;
-  std::vector<int> degree(n, 0);
-  for (int j = 0; j < n; ++j)
-    for (int q = a.p[j]; q < a.p[j + 1]; ++q)
-      if (a.i[q] != j) ++degree[j], ++degree[a.i[q]];
-  std::vector<int> p(n + 1, 0), fill(n), idx;
-  for (int j = 0; j < n; ++j) p[j + 1] = p[j] + degree[j];
-  idx.resize(p[n]);
-  std::copy(p.begin(), p.end() - 1, fill.begin());
-  for (int j = 0; j < n; ++j)
-    for (int q = a.p[j]; q < a.p[j + 1]; ++q)
-      if (a.i[q] != j) idx[fill[j]++] = a.i[q], idx[fill[a.i[q]]++] = j;
-  std::vector<int> perm(n), position(n);
-  double control[AMD_CONTROL], info[AMD_INFO];
-  amd_defaults(control);
-  if (amd_order(n, p.data(), idx.data(), perm.data(), control, info) < AMD_OK) fail("AMD failed");
-  for (int k = 0; k < n; ++k) position[perm[k]] = k;
-  return position;
-}
+// FIRST of kktfactor's command line: the values the ldlt order is chosen on (empty: a's own).
+std::vector<double> g_first_values;
 
 Run run_ldlt(const Csc& a, const std::string& ordering, const std::vector<double>& b) {
   std::vector<int> row, col;
@@ -137,15 +120,13 @@ Run run_ldlt(const Csc& a, const std::string& ordering, const std::vector<double
   else fail("ldlt orderings: amd, metis; got " + ordering);
   Run r;
   f.set_pattern(a.n, static_cast<int>(row.size()), row.data(), col.data());
-  double t = now();
-  SparseLDLT::Status st = f.factor(a.x.data());
-  const double first = now() - t;
+  SparseLDLT::Status st = f.factor(g_first_values.empty() ? a.x.data() : g_first_values.data());
+  st = f.factor(a.x.data());   // may choose again: a matrix with fewer zero diagonals than the first
   r.analyse = f.order_seconds();
   // the numeric factorization Ipopt repeats every iteration: the same pattern, the order kept
-  t = now();
+  double t = now();
   st = f.factor(a.x.data());
   r.factor = now() - t;
-  (void)first;
   r.ok = st == SparseLDLT::Status::ok;
   if (!r.ok) r.note = "singular (rank " + std::to_string(f.rank()) + ")";
   r.entries = f.factor_entries() + a.n;
@@ -238,38 +219,14 @@ F symbol(void* library, const char* name) {
   return reinterpret_cast<F>(s);
 }
 
-// SPRAL's C interface (spral_ssids.h), declared here so that the helper builds without it.
-struct SsidsOptions {
-  int array_base, print_level, unit_diagnostics, unit_error, unit_warning, ordering, nemin;
-  bool ignore_numa, use_gpu;
-  int64_t min_gpu_work;
-  float max_load_inbalance, gpu_perf_coeff;
-  int scaling;
-  int64_t small_subtree_threshold;
-  int cpu_block_size;
-  bool action;
-  int pivot_method;
-  double small, u;
-  char unused[80];
-};
-struct SsidsInform {
-  int flag, matrix_dup, matrix_missing_diag, matrix_outrange, matrix_rank, maxdepth, maxfront, num_delay;
-  int64_t num_factor, num_flops;
-  int num_neg, num_sup, num_two, stat, cuda_error, cublas_error, maxsupernode;
-  char unused[76];
-};
-
 Run run_spral(const Csc& a, const std::string& ordering, const std::vector<double>& b) {
-  void* lib = open_library("SPRAL_LIBRARY");
-  auto defaults = symbol<void (*)(SsidsOptions*)>(lib, "spral_ssids_default_options");
-  auto analyse = symbol<void (*)(bool, int, int*, const int64_t*, const int*, const double*, void**, const SsidsOptions*,
-                                 SsidsInform*)>(lib, "spral_ssids_analyse");
-  auto factor = symbol<void (*)(bool, const int64_t*, const int*, const double*, double*, void*, void**,
-                                const SsidsOptions*, SsidsInform*)>(lib, "spral_ssids_factor");
-  auto solve1 = symbol<void (*)(int, double*, void*, void*, const SsidsOptions*, SsidsInform*)>(lib, "spral_ssids_solve1");
-  auto release = symbol<int (*)(void**, void**)>(lib, "spral_ssids_free");
+  const char* library = std::getenv("SPRAL_LIBRARY");
+  if (!library || !*library) fail("set SPRAL_LIBRARY to the path of libspral.so");
+  SsidsApi api;
+  std::string err;
+  if (!load_ssids(library, api, err)) fail(err);
   SsidsOptions opt;
-  defaults(&opt);
+  api.default_options(&opt);
   opt.array_base = 0;
   opt.print_level = -1;
   opt.u = 1e-8;   // Ipopt 3.14's spral_u: Ipopt raises it itself when a solve is inaccurate
@@ -278,7 +235,7 @@ Run run_spral(const Csc& a, const std::string& ordering, const std::vector<doubl
     opt.ordering = 1;
   } else if (ordering == "amd") {
     opt.ordering = 0;
-    order = amd_positions(a);
+    order = amd_positions(a.n, a.p, a.i);
   } else if (ordering == "matching") {
     opt.ordering = 2;
     opt.scaling = 3;
@@ -290,12 +247,12 @@ Run run_spral(const Csc& a, const std::string& ordering, const std::vector<doubl
   SsidsInform inform;
   Run r;
   double t = now();
-  analyse(false, a.n, order.empty() ? nullptr : order.data(), ptr.data(), a.i.data(), a.x.data(), &akeep, &opt, &inform);
+  api.analyse(false, a.n, order.empty() ? nullptr : order.data(), ptr.data(), a.i.data(), a.x.data(), &akeep, &opt, &inform);
   r.analyse = now() - t;
   if (inform.flag < 0) fail("SSIDS analysis: flag " + std::to_string(inform.flag));
   for (int repeat = 0; repeat < 2; ++repeat) {
     t = now();
-    factor(false, ptr.data(), a.i.data(), a.x.data(), nullptr, akeep, &fkeep, &opt, &inform);
+    api.factor(false, ptr.data(), a.i.data(), a.x.data(), nullptr, akeep, &fkeep, &opt, &inform);
     r.factor = now() - t;
   }
   r.ok = inform.flag >= 0 && inform.matrix_rank == a.n;
@@ -306,9 +263,9 @@ Run run_spral(const Csc& a, const std::string& ordering, const std::vector<doubl
   if (inform.num_delay > 0) r.note += (r.note.empty() ? "" : "; ") + std::to_string(inform.num_delay) + " delayed pivots";
   r.x = b;
   t = now();
-  if (inform.flag >= 0) solve1(0, r.x.data(), akeep, fkeep, &opt, &inform);
+  if (inform.flag >= 0) api.solve1(0, r.x.data(), akeep, fkeep, &opt, &inform);
   r.solve = now() - t;
-  release(&akeep, &fkeep);
+  api.release(&akeep, &fkeep);
   return r;
 }
 
@@ -370,17 +327,24 @@ Run run_pardiso(const Csc& a, const std::string& ordering, const std::vector<dou
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 4 || argc > 5) {
-    std::fprintf(stderr, "usage: kktfactor FILE ldlt|mumps|spral|pardiso ORDERING [REPEATS]\n");
+  if (argc < 4 || argc > 6) {
+    std::fprintf(stderr, "usage: kktfactor FILE ldlt|mumps|spral|pardiso ORDERING [REPEATS [FIRST]]\n");
     return 2;
   }
   const std::string path = argv[1], solver = argv[2], ordering = argv[3];
-  const int repeats = argc == 5 ? std::atoi(argv[4]) : 1;
+  const int repeats = argc >= 5 ? std::atoi(argv[4]) : 1;
   if (repeats < 1) fail("REPEATS must be a positive integer");
   KktMatrix m;
   std::string err;
   if (!read_kkt_dump(path, m, err)) fail(err);
   const Csc a = lower_csc(m);
+  if (argc == 6) {
+    KktMatrix first;
+    if (!read_kkt_dump(argv[5], first, err)) fail(err);
+    const Csc f = lower_csc(first);
+    if (f.p != a.p || f.i != a.i) fail(std::string(argv[5]) + ": not the pattern of " + path);
+    g_first_values = f.x;
+  }
   std::mt19937_64 random(1);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   std::vector<double> truth(a.n);

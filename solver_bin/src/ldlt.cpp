@@ -16,20 +16,15 @@ namespace nlsolve {
 namespace {
 // Passes of symmetric Ruiz equilibration before each factorization.
 constexpr int kRuizPasses = 1;
-// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished, and
-// from how many rows on the fewer of kMaxReordersLarge. Small systems re-order cheaply, and Table I
-// takes its iterations with them; from tens of thousands of rows an order costs two factorizations,
-// and in the KKT systems of many vehicles each re-order only moved the zero pivot to another node
-// (crossing traffic of 100, first round: all 20 spent in Ipopt's first factorization, 4 s of 12,
-// and the same 194 iterations with 2).
+// Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished, fewer
+// for large patterns: there an order costs about two factorizations, and in the KKT systems of many
+// vehicles a re-order tends to move the zero pivot to another node rather than remove it.
 constexpr int kMaxReorders = 20;
 constexpr int kMaxReordersLarge = 2;
 constexpr int kLargeRows = 20000;
 
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
-// the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel
-// saves (Table I: under 1e6; crossing traffic of 50, 3.5e6: 1.2x the time), above it the dense
-// blocks dominate (a ring of 20, 4.3e7: 0.5x; crossing traffic of 100, 1.2e8: 0.26x).
+// the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel saves.
 constexpr double kSupernodalFlops = 1e7;
 }  // namespace
 
@@ -220,9 +215,7 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
   const int ns = static_cast<int>(sp.size()) - 1;
   unmatched = static_cast<int>(std::count(super.begin(), super.end(), -1));
   // a node without a partner goes right after the last of its neighbours (last if it has none),
-  // where its pivot is its Schur complement; at the very end these nodes would make a dense block (a warm start with
-  // zero bound multipliers has 15304 zero diagonals among 26492 rows: 4116 such nodes, 6.4M
-  // entries in L instead of 0.33M)
+  // where its pivot is its Schur complement: all of them at the very end would make a dense block
   auto expand = [&](const std::vector<idx_t>& order) {
     std::vector<int> placed, pos(n, -1);
     placed.reserve(n);
@@ -289,7 +282,7 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 // keeping the one with fewer entries in L); a re-order stays with the kind of the first.  A
 // METIS re-order that would leave more zero-diagonal nodes without a partner is refused (false,
 // the order is kept): the matrix is then singular whatever the order, and each such node, placed
-// last, fills L (Table I case 3: 20 re-orders in one factorization took nnz(L) from 27k to 276k).
+// last, fills L.
 bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   const Stopwatch watch(order_seconds_);
   std::vector<int> previous;

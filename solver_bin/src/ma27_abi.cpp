@@ -1,12 +1,10 @@
 // ma27_abi.cpp - MA27ID/AD/BD/CD entry points over SparseLDLT (see ma27_abi.hpp).
 #include "ma27_abi.hpp"
 
-#include <algorithm>
 #include <memory>
 #include <vector>
 
 #include "HSLLoader.h"
-#include "kkt_dump.hpp"
 #include "ldlt.hpp"
 #include "stopwatch.hpp"
 
@@ -68,14 +66,7 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   }
   iw[0] = ikeep[0];
   *maxfrt = 1;
-  const long number = g_stats.factorizations + 1;
-  const auto& at = g_setup.dump_at;
-  if (!g_setup.dump_prefix.empty() && std::find(at.begin(), at.end(), number) != at.end()) {
-    std::string err;
-    const std::string path = g_setup.dump_prefix + "-" + std::to_string(number) + ".kkt";
-    if (!write_kkt_dump(path, *n, g_setup.constraints, number, *nz, irn, icn, a, err))
-      std::fprintf(stderr, "ipopt: kkt_dump: %s\n", err.c_str());
-  }
+  dump_if_listed(g_setup.dump, g_stats.factorizations + 1, *n, *nz, irn, icn, a);
   const long orders = f->orders();
   const double order_seconds = f->order_seconds();
   SparseLDLT::Status st;
@@ -114,15 +105,5 @@ void register_ldlt_as_ma27(const LdltSetup& setup) {
 }
 
 LdltStats ldlt_stats() { return g_stats; }
-
-void print_ldlt_summary(std::FILE* out) {
-  const LdltStats& s = g_stats;
-  if (s.factorizations == 0) return;
-  std::fprintf(out,
-               "ldlt summary: factorizations=%ld singular=%ld orders=%ld symbolic_s=%.6f numeric_s=%.6f solves=%ld "
-               "solve_s=%.6f factor_entries=%ld factor_flops=%.6g total_flops=%.6g ordering=%s kernel=%s\n",
-               s.factorizations, s.singular, s.orders, s.order_seconds, s.factor_seconds - s.order_seconds, s.solves,
-               s.solve_seconds, s.factor_entries, s.factor_flops, s.total_flops, s.ordering, s.kernel);
-}
 
 }  // namespace nlsolve

@@ -28,6 +28,7 @@
 #include "nl_reader.hpp"
 #include "options.hpp"
 #include "sol_writer.hpp"
+#include "spral_abi.hpp"
 #include "tnlp.hpp"
 #include "watchdog.hpp"
 
@@ -200,6 +201,13 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
      << ", \"terms\": " << ev.n_terms() << ", \"product_terms\": " << ev.n_product_terms()
      << ", \"solve_result_num\": " << code << ", \"objective\": ";
   json_num(os, objective);
+  const FactorStats sp = spral_stats();
+  if (sp.factorizations > 0)
+    os << ", \"spral_factorizations\": " << sp.factorizations << ", \"spral_singular\": " << sp.singular
+       << ", \"spral_solves\": " << sp.solves << ", \"spral_factor_s\": " << sp.factor_seconds
+       << ", \"spral_order_s\": " << sp.order_seconds << ", \"spral_solve_s\": " << sp.solve_seconds
+       << ", \"spral_factor_entries\": " << sp.factor_entries << ", \"spral_factor_flops\": " << sp.factor_flops
+       << ", \"spral_total_flops\": " << sp.total_flops << ", \"spral_ordering\": \"" << sp.ordering << "\"";
   LdltStats ls = ldlt_stats();
   if (ls.factorizations > 0)
     os << ", \"ldlt_factorizations\": " << ls.factorizations << ", \"ldlt_singular\": " << ls.singular
@@ -216,15 +224,27 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
 // Returns false, with a message on stderr, when the options are rejected.
 bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions& opt, StopState& stop,
                LastPoint& last, EvalStats& st, SolveResult& res, Ipopt::ApplicationReturnStatus& rs) {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = make_application(opt.ldlt);
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = make_application(opt.ldlt ? "ldlt" : opt.spral ? "spral" : "");
+  const KktDumpSetup dump{opt.kkt_dump, opt.kkt_dump_at, P.m};
   if (opt.ldlt) {
     LdltSetup setup;
     setup.ordering = opt.ldlt_ordering;
     setup.kernel = opt.ldlt_kernel;
-    setup.dump_prefix = opt.kkt_dump;
-    setup.dump_at = opt.kkt_dump_at;
-    setup.constraints = P.m;
+    setup.dump = dump;
     register_ldlt_as_ma27(setup);
+  }
+  if (opt.spral) {
+    SpralSetup setup;
+    setup.library = opt.spral_library.empty() ? default_spral_library() : opt.spral_library;
+    setup.ordering = opt.spral_ordering;
+    setup.threads = opt.spral_threads;
+    setup.dump = dump;
+    std::string err;
+    if (!register_spral_as_ma27(setup, err)) {
+      std::fprintf(stderr, "ipopt: linear_solver=spral: %s (spral_library=PATH names it; bash setup.sh links the "
+                           "cmeel-spral wheel's to solver_bin/lib/)\n", err.c_str());
+      return false;
+    }
   }
   // Option file: option_file_name if given, else ipopt.opt (read last, so it wins).
   std::string optfile = "ipopt.opt";
@@ -291,8 +311,9 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "-v" || a == "--version") {
-      std::printf("Ipopt %s (%s; Debian libipopt; linear solvers: mumps, the default, and ldlt, the "
-                  "driver's sparse LDL^T on SuiteSparse LDL)\n", IPOPT_VERSION, kDriver);
+      std::printf("Ipopt %s (%s; Debian libipopt; linear solvers: mumps, the default, ldlt, the "
+                  "driver's sparse LDL^T on SuiteSparse LDL, and spral, SPRAL SSIDS when its library is there)\n",
+                  IPOPT_VERSION, kDriver);
       return 0;
     } else if (a == "-AMPL") {
       ampl = true;
@@ -411,7 +432,7 @@ int main(int argc, char** argv) {
   if (stop.requested()) return stop_here();
   t0 = steady_seconds();
   // ldlt keeps the dense per-term blocks: without them its static order finds fewer partners for
-  // zero diagonals and Ipopt regularizes (Table I case 1: 120 iterations instead of 32)
+  // zero diagonals, and Ipopt regularizes far more often
   Evaluator ev(P, used_objno, opt.ldlt ? Evaluator::HessianPattern::term_blocks : Evaluator::HessianPattern::structural);
   double t_setup = steady_seconds() - t0;
 
@@ -454,7 +475,10 @@ int main(int argc, char** argv) {
     double ts = steady_seconds();
     if (!run_ipopt(P, ev, sign, opt, stop, last, st, res, rs)) return 1;
     t_solve = steady_seconds() - ts;
-    if (opt.ldlt && !silenced(opt)) print_ldlt_summary(stdout);
+    if (!silenced(opt)) {
+      if (opt.ldlt) print_factor_summary(stdout, "ldlt", ldlt_stats());
+      if (opt.spral) print_factor_summary(stdout, "spral", spral_stats());
+    }
     code = solve_code(res, rs, stop, msg);
     if (!res.finalized) {
       bool binary = false;

@@ -103,7 +103,23 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       // ldlt: the driver's own factorization, handed to Ipopt as its MA27 (see ma27_abi.hpp);
       // the last linear_solver word decides, as for every other option
       opt.ldlt = v == "ldlt";
-      opt.ipopt.push_back({k, opt.ldlt ? "ma27" : v});
+      opt.spral = v == "spral";
+      opt.ipopt.push_back({k, opt.ldlt || opt.spral ? "ma27" : v});
+    } else if (k == "spral_ordering") {
+      if (v != "amd" && v != "metis" && v != "matching") {
+        err = "spral_ordering must be amd, metis or matching, got '" + v + "'";
+        return false;
+      }
+      opt.spral_ordering = v;
+    } else if (k == "spral_threads") {
+      long t;
+      if (!to_int(v, t) || t < 1 || t > 1024) {
+        err = "spral_threads must be a positive integer, got '" + v + "'";
+        return false;
+      }
+      opt.spral_threads = static_cast<int>(t);
+    } else if (k == "spral_library") {
+      opt.spral_library = v;
     } else if (k == "ldlt_ordering") {
       if (v == "amd") {
         opt.ldlt_ordering = SparseLDLT::Ordering::amd;
@@ -166,17 +182,17 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
       opt.ipopt.push_back({k, v});
     }
   }
-  if (!opt.kkt_dump.empty() && !opt.ldlt) {
-    err = "kkt_dump needs linear_solver=ldlt: the matrices are taken where ldlt receives them";
+  if (!opt.kkt_dump.empty() && !opt.ldlt && !opt.spral) {
+    err = "kkt_dump needs linear_solver=ldlt or spral: the matrices are taken where these receive them";
     return false;
   }
-  // MC19 scaling belongs to HSL and is not there with ldlt; an explicit choice still wins
-  if (opt.ldlt) opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
+  // MC19 scaling belongs to HSL and is not there with ldlt or spral; an explicit choice still wins
+  if (opt.ldlt || opt.spral) opt.ipopt.insert(opt.ipopt.begin(), {"linear_system_scaling", "none"});
   // MUMPS' automatic choice (7) takes SCOTCH on many files, whose fill differs from run to run;
   // AMF gives every run of a file the same factors (Debian's MUMPS has no METIS)
   const bool pivot_order_given = std::any_of(opt.ipopt.begin(), opt.ipopt.end(),
                                              [](const auto& kv) { return kv.first == "mumps_pivot_order"; });
-  if (!opt.ldlt && !pivot_order_given) opt.ipopt.insert(opt.ipopt.begin(), {"mumps_pivot_order", "2"});
+  if (!opt.ldlt && !opt.spral && !pivot_order_given) opt.ipopt.insert(opt.ipopt.begin(), {"mumps_pivot_order", "2"});
   return true;
 }
 
@@ -188,10 +204,13 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
       {"outlev", "synonym of print_level"},
       {"maxit", "synonym of max_iter"},
       {"halt_on_ampl_error", "yes: an evaluation error ends the run with a message (exit 1, no .sol)"},
-      {"linear_solver", "Ipopt's linear_solver, plus ldlt: the driver's sparse LDL^T"},
+      {"linear_solver", "Ipopt's linear_solver, plus ldlt (the driver's sparse LDL^T) and spral (SPRAL SSIDS)"},
       {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
       {"ldlt_kernel", "numeric kernel of ldlt: auto, simplicial or supernodal"},
-      {"kkt_dump", "with ldlt: write KKT matrices to PREFIX-K.kkt (K: the factorization number)"},
+      {"spral_ordering", "fill-reducing order for spral: amd, metis or matching"},
+      {"spral_threads", "OpenMP threads of spral (default 1)"},
+      {"spral_library", "path of libspral.so (default: $SPRAL_LIBRARY, else solver_bin/lib/libspral.so)"},
+      {"kkt_dump", "with ldlt or spral: write KKT matrices to PREFIX-K.kkt (K: the factorization number)"},
       {"kkt_dump_at", "factorizations kkt_dump writes, comma-separated (default 1)"},
   };
   for (const auto& kv : own) std::fprintf(out, "%-36s %s\n", kv[0], kv[1]);
@@ -213,7 +232,7 @@ std::string valid_settings(const Ipopt::RegisteredOption& ro, bool with_ldlt) {
       os << sep << e.value_;
       sep = ", ";
     }
-    if (with_ldlt) os << sep << "ldlt (the driver's sparse LDL^T)";
+    if (with_ldlt) os << sep << "ldlt (the driver's sparse LDL^T), spral (SPRAL SSIDS)";
     return os.str();
   }
   const bool number = ro.Type() == Ipopt::OT_Number;

@@ -20,6 +20,10 @@ struct DriverOptions {
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
   SparseLDLT::Kernel ldlt_kernel = SparseLDLT::Kernel::automatic;   // ldlt_kernel=auto|simplicial|supernodal
+  bool spral = false;           // linear_solver=spral: SPRAL SSIDS through Ipopt's MA27 interface
+  std::string spral_ordering = "amd";   // spral_ordering=amd|metis|matching
+  int spral_threads = 1;        // spral_threads=N: OpenMP threads of SSIDS
+  std::string spral_library;    // spral_library=PATH (empty: default_spral_library())
   std::string kkt_dump;         // kkt_dump=PREFIX: write the KKT matrices of kkt_dump_at to PREFIX-K.kkt
   std::vector<long> kkt_dump_at{1};   // kkt_dump_at=K[,K...]: 1-based factorization numbers
   bool halt_on_error = false;   // halt_on_ampl_error=yes: an evaluation error ends the run (exit 1, no .sol)

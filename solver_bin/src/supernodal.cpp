@@ -20,9 +20,8 @@ constexpr int kTall = 32;
 constexpr int kSolveBlas = 16;
 
 // Relaxed amalgamation: a supernode joins its parent while the explicit zeros this creates stay
-// below a fraction of the merged panel's entries that shrinks as the panel widens (CHOLMOD's rule;
-// its fractions 0.8 / 0.1 / 0.05 with unconditional merges up to 4 columns doubled the stored
-// entries of a 100-vehicle KKT system and made both factorization and solves slower).
+// below a fraction of the merged panel's entries that shrinks as the panel widens (CHOLMOD's rule,
+// with smaller fractions: its own let the explicit zeros of KKT panels cost more than they save).
 bool worth_merging(long width, long zeros, long entries) {
   if (width <= 16) return zeros < 0.3 * entries;
   if (width <= 48) return zeros < 0.1 * entries;
