@@ -18,7 +18,8 @@ namespace {
 constexpr int kRuizPasses = 1;
 // Re-orderings allowed per matrix pattern after a pivot of a non-zero-diagonal node vanished, fewer
 // for large patterns: there an order costs about two factorizations, and in the KKT systems of many
-// vehicles a re-order tends to move the zero pivot to another node rather than remove it.
+// vehicles a re-order tends to move the zero pivot to another node rather than remove it. Large
+// patterns are also ordered again when their zero diagonals halve (factor()).
 constexpr int kMaxReorders = 20;
 constexpr int kMaxReordersLarge = 2;
 constexpr int kLargeRows = 20000;
@@ -476,23 +477,25 @@ SparseLDLT::Status SparseLDLT::numeric(const double* val, int& bad_node) {
   return Status::ok;
 }
 
-// The order is chosen at the first factorization, and again (once per fall in the count) when
-// a METIS order left nodes without a partner and a later matrix has fewer zero diagonals: a warm
-// start's first matrix (zero bound multipliers) can have more zero diagonals than partners, and
-// Ipopt's regularized retries have none.
+// The order is chosen at the first factorization, and, from kLargeRows rows on, again when a later
+// matrix has at most half as many zero diagonals as the one the order was chosen for: Ipopt's
+// first matrix has a zero on every constraint row, and once Ipopt regularizes them (δ_c > 0) an
+// order that need not pair them fills far less; small systems keep their first order, whose pivot
+// sequence leads Ipopt to the optima the bundled cases are known by. A METIS order that left nodes
+// without a partner is chosen again at every fall in the count: a warm start's first matrix (zero
+// bound multipliers) can have more zero diagonals than partners.
 SparseLDLT::Status SparseLDLT::factor(const double* val) {
-  if (perm_.empty() || unmatched_ > 0) {
-    std::vector<char> zero(n_, 0);
-    std::vector<double> diag(n_, 0.0);
-    for (size_t k = 0; k < row_.size(); ++k)
-      if (row_[k] == col_[k]) diag[row_[k]] += val[k];
-    for (int i = 0; i < n_; ++i) zero[i] = diag[i] == 0.0;
-    const int count = static_cast<int>(std::count(zero.begin(), zero.end(), 1));
-    if (perm_.empty() || count < zero_count_) {
-      perm_.clear();
-      zero_count_ = count;
-      choose_order(zero);
-    }
+  std::vector<double> diag(n_, 0.0);
+  for (size_t k = 0; k < row_.size(); ++k)
+    if (row_[k] == col_[k]) diag[row_[k]] += val[k];
+  std::vector<char> zero(n_, 0);
+  for (int i = 0; i < n_; ++i) zero[i] = diag[i] == 0.0;
+  const int count = static_cast<int>(std::count(zero.begin(), zero.end(), 1));
+  const bool halved = n_ >= kLargeRows && zero_count_ > 0 && 2 * count <= zero_count_;
+  if (perm_.empty() || halved || (unmatched_ > 0 && count < zero_count_)) {
+    perm_.clear();
+    zero_count_ = count;
+    choose_order(zero);
   }
   int bad = -1;
   Status st = numeric(val, bad);

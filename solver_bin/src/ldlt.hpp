@@ -10,8 +10,9 @@
 //     METIS nested dissection of the graph in which each zero-diagonal node and its matched
 //     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
 //     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
-//     a METIS order that left nodes without a partner is chosen again when a later matrix has
-//     fewer zero diagonals (a warm start's first matrix, see factor() in ldlt.cpp);
+//     the order of a large matrix is chosen again when a later one has at most half the zero
+//     diagonals (Ipopt's regularized constraint rows), and a METIS order that left nodes without a partner at every
+//     fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);
 //   - the order is postordered (same fill, same pivots), then factorized with 1x1 pivots in
 //     that static order by one of two kernels: SuiteSparse LDL (libldl), the up-looking sparse
 //     LDL^T (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005), or the supernodal LDL^T of
