@@ -9,8 +9,8 @@ default AMF order), ``--repeat`` times, alternating the solvers' order, best kep
 solver: the result, iterations, Ipopt's seconds (``--stats``) and their ratio to ``ldlt``'s, the
 factorizations and their numeric seconds (the solver's summary line), and the objective.
 
-    python benchmarks/first_round.py [--cases crossing_100 ring_50] [--max-iter N] [--timeout 900]
-                                     [--repeat 1] [--work DIR]
+    python benchmarks/first_round.py [--cases crossing_100 ring_50] [--solvers ldlt spral ...]
+                                     [--max-iter N] [--timeout 900] [--repeat 1] [--work DIR]
 
 The last line is ``first round, Ipopt time / ldlt (geometric mean): spral <r>x, spral_metis <r>x,
 mumps <r>x``, over the files where both ended alike (optimal, acceptable or at ``--max-iter``).
@@ -33,6 +33,7 @@ DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
 SOLVERS = {"ldlt": ["linear_solver=ldlt"], "spral": ["linear_solver=spral", "spral_ordering=amd"],
            "spral_metis": ["linear_solver=spral", "spral_ordering=metis"], "mumps": ["linear_solver=mumps"]}
 SUMMARY = re.compile(r"^\w+ summary: factorizations=(\d+) .* numeric_s=(\S+) ", re.M)
+ITERATION = re.compile(r"^\s*(\d+)r?\s+[-+]?\d\.\d+e[-+]\d+\s", re.M)   # a row of Ipopt's iteration table
 
 
 def parse_arguments() -> argparse.Namespace:
@@ -41,6 +42,8 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--max-iter", type=int, help="cut every solve to this many iterations")
     parser.add_argument("--timeout", type=float, default=900.0, help="wall seconds per solve (max_wall_time)")
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--solvers", nargs="+", choices=list(SOLVERS), default=list(SOLVERS),
+                        help="linear solvers to run (ldlt always runs: the ratios are to it)")
     parser.add_argument("--work", type=Path, default=REPO / "results" / "first_round")
     return parser.parse_args()
 
@@ -76,8 +79,12 @@ def solve(nl: Path, solver: str, args: argparse.Namespace) -> dict:
                "-o", str(nl.with_name(f"{nl.stem}.{solver}.sol")), f"--stats={stats}"]
     run = subprocess.run(command, capture_output=True, text=True)
     nl.with_name(f"{nl.stem}.{solver}.log").write_text(run.stdout + run.stderr)
-    if run.returncode != 0 or not stats.exists():
+    if run.returncode != 0:
         return {"result": None, "failed": (run.stderr.strip() or f"exit {run.returncode}")[-200:]}
+    if not stats.exists():   # ended by the driver's watchdog at the wall-clock limit
+        rows = ITERATION.findall(run.stdout)
+        message = run.stdout.strip().splitlines()[-1] if run.stdout.strip() else "no output"
+        return {"result": None, "failed": f"{message} after {rows[-1] if rows else 0} iterations"}
     data = json.loads(stats.read_text())
     found = SUMMARY.search(run.stdout)
     return {"result": data["solve_result_num"], "iterations": data["iterations"], "seconds": data["t_solve"],
@@ -87,12 +94,13 @@ def solve(nl: Path, solver: str, args: argparse.Namespace) -> dict:
 
 def main() -> None:
     args = parse_arguments()
-    ratios: dict[str, list[float]] = {s: [] for s in SOLVERS if s != "ldlt"}
+    ratios: dict[str, list[float]] = {s: [] for s in args.solvers if s != "ldlt"}
     for case in args.cases:
         nl = first_round(case, args.work)
         best: dict[str, dict] = {}
         for repeat in range(args.repeat):
-            order = list(SOLVERS) if repeat % 2 == 0 else list(reversed(SOLVERS))
+            chosen = ["ldlt"] + [s for s in args.solvers if s != "ldlt"]
+            order = chosen if repeat % 2 == 0 else list(reversed(chosen))
             for solver in order:
                 r = solve(nl, solver, args)
                 if solver not in best or (r.get("seconds") or math.inf) < (best[solver].get("seconds") or math.inf):
