@@ -10,10 +10,11 @@ solver: the result, iterations, Ipopt's seconds (``--stats``) and their ratio to
 factorizations and their numeric seconds (the solver's summary line), and the objective.
 
     python benchmarks/first_round.py [--cases crossing_100 ring_50] [--solvers ldlt spral ...]
-                                     [--max-iter N] [--timeout 900] [--repeat 1] [--work DIR]
+                                     [--max-iter N] [--timeout 900] [--repeat 1] [--work DIR] [--smoke]
 
 The last line is ``first round, Ipopt time / ldlt (geometric mean): spral <r>x, spral_metis <r>x,
 mumps <r>x``, over the files where both ended alike (optimal, acceptable or at ``--max-iter``).
+``--smoke``: crossing traffic of 4, 60 s per solve, in a temporary folder (explicit flags win).
 """
 from __future__ import annotations
 
@@ -21,8 +22,10 @@ import argparse
 import json
 import math
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from modelgen.runner import PROFILES
@@ -45,6 +48,10 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--solvers", nargs="+", choices=list(SOLVERS), default=list(SOLVERS),
                         help="linear solvers to run (ldlt always runs: the ratios are to it)")
     parser.add_argument("--work", type=Path, default=REPO / "results" / "first_round")
+    parser.add_argument("--smoke", action="store_true", help="crossing traffic of 4, 60 s per solve")
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(cases=["crossing_4"], timeout=60.0, work=Path(tempfile.mkdtemp(prefix="first_round_smoke_")))
     return parser.parse_args()
 
 
@@ -121,6 +128,8 @@ def main() -> None:
             factor_s = "-" if r["factor_s"] is None else f"{r['factor_s']:.2f}"
             print(f"{solver:<12} {r['result']:>6} {r['iterations']:>5} {r['seconds']:>9.2f} {ratio:>6.2f}x "
                   f"{factorizations:>14} {factor_s:>9}  {r['objective']:.10g}", flush=True)
+    if args.smoke:
+        shutil.rmtree(args.work, ignore_errors=True)
     means = {s: math.exp(sum(map(math.log, v)) / len(v)) if v else math.nan for s, v in ratios.items()}
     print("\nfirst round, Ipopt time / ldlt (geometric mean): " + ", ".join(f"{s} {m:.2f}x" for s, m in means.items()))
 

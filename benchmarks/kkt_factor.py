@@ -19,10 +19,11 @@ factorizes accurately finds the same number) and the relative residual of one so
 refinement.
 
     python benchmarks/kkt_factor.py [--cases crossing_100 crossing_200 crossing_400 ring_50] [--at 10]
-                                    [--repeat 3] [--work DIR] [--dump-time 60]
+                                    [--repeat 3] [--work DIR] [--dump-time 60] [--smoke]
 
 The last line is ``fastest numeric factorization: <solver> on <k> of <n> matrices; best other / ldlt
-(geometric mean, where ldlt factorizes): <r>x`` (``ldlt*`` is not counted).
+(geometric mean, where ldlt factorizes): <r>x`` (``ldlt*`` is not counted). ``--smoke``: crossing
+traffic of 4, factorization 3, once, in a temporary folder (explicit flags win).
 """
 from __future__ import annotations
 
@@ -31,9 +32,11 @@ import glob
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 from pathlib import Path
 
 from modelgen.scenarios.generators import build as generate
@@ -59,6 +62,11 @@ def parse_arguments() -> argparse.Namespace:
     parser.add_argument("--work", type=Path, default=REPO / "results" / "kkt_factor",
                         help="folder of the runs and dumps (dumps already there are used again)")
     parser.add_argument("--dump-time", type=float, default=60.0, help="seconds the pipeline runs per case")
+    parser.add_argument("--smoke", action="store_true", help="crossing traffic of 4, factorization 3, once")
+    known, _ = parser.parse_known_args()
+    if known.smoke:
+        parser.set_defaults(cases=["crossing_4"], at=3, repeat=1,
+                            work=Path(tempfile.mkdtemp(prefix="kkt_factor_smoke_")))
     return parser.parse_args()
 
 
@@ -123,13 +131,14 @@ def table(case: str, rows: dict[tuple, dict]) -> list[str]:
         if "failed" in r:
             lines.append(f"{solver:<8} {ordering:<9} {threads:>3}  failed: {r['failed']}")
             continue
-        ratio = r["factor_s"] / reference["factor_s"]
-        total = (r["analyse_s"] + r["factor_s"]) / (reference["analyse_s"] + reference["factor_s"])
+        ratio = f"{r['factor_s'] / reference['factor_s']:.2f}x" if reference["ok"] else "-"
+        total = (f"{(r['analyse_s'] + r['factor_s']) / (reference['analyse_s'] + reference['factor_s']):.2f}x"
+                 if reference["ok"] else "-")
         negatives = r["negatives"] - r["constraints"] if r["negatives"] >= 0 else "-"
         residual = f"{r['residual']:.1e}" if r["residual"] >= 0 else "-"
         note = ("" if r["ok"] else "not factorized; ") + r["note"]
         lines.append(f"{solver:<8} {ordering:<9} {threads:>3} {r['analyse_s']:>10.4f} {r['factor_s']:>10.4f} "
-                     f"{ratio:>10.2f}x {total:>8.2f}x {r['entries_l']:>11,} {negatives!s:>6} {residual:>9}  {note}")
+                     f"{ratio:>11} {total:>9} {r['entries_l']:>11,} {negatives!s:>6} {residual:>9}  {note}")
     return lines
 
 
@@ -153,6 +162,8 @@ def main() -> None:
     counts = {s: winners.count(s) for s in set(winners)}
     leader = max(counts, key=counts.get) if counts else "none"
     mean = math.exp(sum(map(math.log, others)) / len(others)) if others else math.nan
+    if args.smoke:
+        shutil.rmtree(args.work, ignore_errors=True)
     print(f"\nfastest numeric factorization: {leader} on {counts.get(leader, 0)} of {len(winners)} matrices; "
           f"best other / ldlt (geometric mean, where ldlt factorizes): {mean:.2f}x")
 
