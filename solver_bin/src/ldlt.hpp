@@ -10,8 +10,9 @@
 //     METIS nested dissection of the graph in which each zero-diagonal node and its matched
 //     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
 //     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
-//     a METIS order that left nodes without a partner is chosen again when a later matrix has
-//     fewer zero diagonals (a warm start's first matrix, see factor() in ldlt.cpp);
+//     the order of a large matrix is chosen again when a later one has at most half the zero
+//     diagonals (Ipopt's regularized constraint rows), and a METIS order that left nodes without a partner at every
+//     fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);
 //   - the order is postordered (same fill, same pivots), then factorized with 1x1 pivots in
 //     that static order by one of two kernels: SuiteSparse LDL (libldl), the up-looking sparse
 //     LDL^T (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005), or the supernodal LDL^T of
@@ -60,6 +61,10 @@ class SparseLDLT {
   void solve(double* b) const;
   // Entries of L of the current order (for statistics and tests).
   long factor_entries() const { return lp_.empty() ? 0 : lp_.back(); }
+  // Floating-point operations of one numeric factorization in the current order: the sum over
+  // the columns of L of c^2 + 2c, c the entries below the diagonal (c divisions and c(c+1)/2
+  // multiply-adds).
+  double factor_flops() const { return factor_flops_; }
   // Orders chosen so far (the first, and every re-order), and the wall seconds they took
   // (ordering, symbolic analysis and supernode set-up).
   long orders() const { return orders_; }
@@ -100,6 +105,7 @@ class SparseLDLT {
   int reorders_ = 0;
   long orders_ = 0;
   double order_seconds_ = 0.0;
+  double factor_flops_ = 0.0;
   int unmatched_ = 0;                     // zero-diagonal nodes without a partner in a METIS order
   int zero_count_ = 0;                    // zero diagonals of the matrix the order was chosen for
   Ordering ordering_ = Ordering::amd;

@@ -12,8 +12,7 @@ namespace nlsolve {
 
 namespace {
 
-SparseLDLT::Ordering g_ordering = SparseLDLT::Ordering::amd;
-SparseLDLT::Kernel g_kernel = SparseLDLT::Kernel::automatic;
+LdltSetup g_setup;
 LdltStats g_stats;
 
 std::vector<std::unique_ptr<SparseLDLT>>& factors() {
@@ -41,8 +40,8 @@ void ldlt_ma27ad(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, ip
     col[k] = icn[k] - 1;
   }
   auto f = std::make_unique<SparseLDLT>();
-  f->set_ordering(g_ordering);
-  f->set_kernel(g_kernel);
+  f->set_ordering(g_setup.ordering);
+  f->set_kernel(g_setup.kernel);
   if (*n < 1 || !f->set_pattern(*n, *nz, row.data(), col.data())) {
     info[0] = *iflag = 1;   // MA27: an index out of range
     return;
@@ -67,6 +66,7 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   }
   iw[0] = ikeep[0];
   *maxfrt = 1;
+  dump_if_listed(g_setup.dump, g_stats.factorizations + 1, *n, *nz, irn, icn, a);
   const long orders = f->orders();
   const double order_seconds = f->order_seconds();
   SparseLDLT::Status st;
@@ -79,6 +79,8 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   ++g_stats.factorizations;
   g_stats.singular += st != SparseLDLT::Status::ok;
   g_stats.factor_entries = f->factor_entries();
+  g_stats.factor_flops = f->factor_flops();
+  g_stats.total_flops += f->factor_flops();
   g_stats.ordering = f->chosen_ordering() == SparseLDLT::Ordering::metis ? "metis" : "amd";
   g_stats.kernel = f->chosen_kernel() == SparseLDLT::Kernel::supernodal ? "supernodal" : "simplicial";
   info[0] = st == SparseLDLT::Status::ok ? 0 : 3;
@@ -97,9 +99,8 @@ void ldlt_ma27cd(ipfint* n, double* a, ipfint* la, ipfint* iw, ipfint* liw, doub
 
 }  // namespace
 
-void register_ldlt_as_ma27(SparseLDLT::Ordering ordering, SparseLDLT::Kernel kernel) {
-  g_ordering = ordering;
-  g_kernel = kernel;
+void register_ldlt_as_ma27(const LdltSetup& setup) {
+  g_setup = setup;
   LSL_setMA27(ldlt_ma27ad, ldlt_ma27bd, ldlt_ma27cd, ldlt_ma27id);
 }
 

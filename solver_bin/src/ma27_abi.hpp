@@ -6,25 +6,27 @@
 // singular), INFO(2) the rank, INFO(15) the negative eigenvalues.  The factors live in the
 // driver; IKEEP(1) (after analysis) and IW(1) (after factorization) hold their handle.
 #pragma once
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "factor_stats.hpp"
+#include "kkt_dump.hpp"
 #include "ldlt.hpp"
 
 namespace nlsolve {
 
-// Factorizations through the interface so far, and the order of the last factor set up.
-struct LdltStats {
-  long factorizations = 0;   // MA27BD calls
-  long singular = 0;         // of which reported singular
-  long orders = 0;           // orders chosen (symbolic analyses) during them
-  long solves = 0;           // MA27CD calls
-  double factor_seconds = 0.0;  // wall seconds in MA27BD, orders included
-  double order_seconds = 0.0;   // of which choosing orders
-  double solve_seconds = 0.0;   // wall seconds in MA27CD
-  long factor_entries = 0;   // nnz(L) of the last factor
-  const char* ordering = "";  // "amd" or "metis": what the last factor's order came from
-  const char* kernel = "";    // "simplicial" or "supernodal": the last factor's numeric kernel
+// How the factorizations are done, and which of them are written to files.
+struct LdltSetup {
+  SparseLDLT::Ordering ordering = SparseLDLT::Ordering::amd;
+  SparseLDLT::Kernel kernel = SparseLDLT::Kernel::automatic;
+  KktDumpSetup dump;
 };
 
-void register_ldlt_as_ma27(SparseLDLT::Ordering ordering, SparseLDLT::Kernel kernel);
+// Factorizations through the interface so far; factor_entries are those below the diagonal.
+using LdltStats = FactorStats;
+
+void register_ldlt_as_ma27(const LdltSetup& setup);
 LdltStats ldlt_stats();
 
 }  // namespace nlsolve
