@@ -3,7 +3,7 @@
 The files: the pipeline's first-round NLP of crossing traffic (``generators.crossing(n, seed=0)``)
 and of rings, as ``modelgen solve`` writes it (the round is cut to zero iterations there, which
 ends the pipeline after writing it). Each is solved by ``solver_bin/bin/ipopt`` with the bundled
-profile's options for a first round (``modelgen.runner.PROFILES["bundled"]``) and each linear
+profile's trajectory options for a first round (``modelgen.trajectory.solver_settings``) and each linear
 solver: ``ldlt`` (the profile's), ``spral`` with its AMD and METIS orders, and MUMPS (the driver's
 default AMF order), ``--repeat`` times, alternating the solvers' order, best kept. Per file and
 solver: the result, iterations, Ipopt's seconds (``--stats``) and their ratio to ``ldlt``'s, the
@@ -28,8 +28,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from modelgen.runner import PROFILES
 from modelgen.scenarios.generators import generate
+from modelgen.trajectory.solver_settings import SETTINGS
 
 REPO = Path(__file__).resolve().parents[1]
 DRIVER = REPO / "solver_bin" / "bin" / "ipopt"
@@ -76,8 +76,7 @@ def first_round(case: str, work: Path) -> Path:
 
 def solve(nl: Path, solver: str, args: argparse.Namespace) -> dict:
     """One solve: result, iterations, Ipopt seconds, factorizations and their seconds, objective."""
-    profile = PROFILES["bundled"]
-    options = [f"{k}={v}" for k, v in {**profile.trajectory_options, **profile.rounds_options}.items()]
+    options = [f"{k}={v}" for k, v in SETTINGS["bundled"].for_solve(True, False, {}).items()]
     if args.max_iter is not None:
         options.append(f"max_iter={args.max_iter}")
     stats = nl.with_name(f"{nl.stem}.{solver}.stats.json")

@@ -96,8 +96,7 @@ def dump(case: str, at: int, work: Path, seconds: float) -> Path:
     # every iteration factorizes at least once, so the first round reaches factorization `at` by
     # iteration `at`, and its iteration limit ends the pipeline there
     options = {"linear_solver": "ldlt", "kkt_dump": str(folder / case), "kkt_dump_at": f"1,{at}", "max_iter": at}
-    solve_scenario(scenario, SolveOptions(out_dir=folder / "run", solver_options=options, time_limit=seconds,
-                                          plots=False))
+    solve_scenario(scenario, SolveOptions(out_dir=folder / "run", solver_options=options, time_limit=seconds))
     if not path.exists():
         sys.exit(f"kkt_factor: {case}: the first round ended before factorization {at} or took more than "
                  f"{seconds:g} s to reach it (no {path})")
