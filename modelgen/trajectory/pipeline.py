@@ -22,10 +22,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
-import numpy as np
-
 from modelgen import solvers
 from modelgen.errors import ModelgenError
+from modelgen.result import Result
 from modelgen.runner import STOP_GRACE_S, SolverProfile
 from modelgen.trajectory import checks, initial, prioritized, rounds
 from modelgen.trajectory.nodes import make_grid
@@ -227,31 +226,21 @@ def _outcome(so_far: _SoFar, clock: StageClock) -> ScenarioResult:
     res = reported.result if reported else None
     trajs = (reported.trajectories or []) if reported else []
     limit = (reported.limit if reported else None) or so_far.limit
-    status = _doubtful("limit" if limit else (res.status.word if res else "error"), so_far)
+    status = _doubtful("limit" if limit else (res.status.word if res else "error"), so_far, so_far.certification)
     if limit is not None and not trajs:
-        limit = dict(limit)
-        limit["message"] += "; the solver returned no point" if res is not None else "; no point was computed"
-    cert, results = so_far.certification, [a.result for a in log.attempts]
-    kkt = [r.kkt_s for r in results if r.kkt_s is not None]
+        limit = {**limit, "message": limit["message"] + ("; the solver returned no point" if res is not None
+                                                          else "; no point was computed")}
     prob = reported.problem if reported else None
     return ScenarioResult(
-        scenario=plan.scenario if plan else None, status=status,
-        solve_result_num=res.solve_result_num if res else None,
+        status=status, solve_result_num=res.solve_result_num if res else None,
         message=res.message if res else (limit or {}).get("message", ""),
-        objective_scaled=res.objective if res else None,
-        iterations=sum(r.iterations or 0 for r in results) if res else None,
-        solver_time_s=sum(r.solver_time_s or 0.0 for r in results) if res else None,
-        times=clock.times, trajectories=trajs, checks=so_far.checks, files=dict(so_far.files),
+        objective_scaled=res.objective if res else None, trajectories=trajs,
         n_vars=prob.model.n_vars if prob else 0, n_cons=prob.model.n_cons if prob else 0,
-        n_pair_intervals=prob.n_pair_intervals if prob else 0,
-        solver=str(so_far.solver.path) if so_far.solver else None,
-        solver_options=so_far.solver.options(warm=False) if so_far.solver else {},
-        wall_time_s=clock.elapsed(), limit=limit, result=res, avoidance=plan.mode if plan else "all",
-        rounds=[r.record() for r in log.rounds], refinement_passes=refinement_passes(log),
+        n_pair_intervals=prob.n_pair_intervals if prob else 0, limit=limit, result=res,
+        avoidance=plan.mode if plan else "all", rounds=[r.record() for r in log.rounds],
+        refinement_passes=refinement_passes(log),
         refinement_note=so_far.answer.refinement_note if so_far.answer else None,
-        pairs_certified=None if cert is None else cert.proved + cert.certified,
-        pairs_uncertified=None if cert is None else cert.n_uncertified,
-        kkt_time_s=(sum(kkt) if kkt else None) if res else None, initial_durations=so_far.initial_durations)
+        **_shared_fields(so_far, clock, [a.result for a in log.attempts], res is not None, so_far.certification))
 
 
 def _prioritized_outcome(so_far: _SoFar, clock: StageClock) -> ScenarioResult:
@@ -261,48 +250,50 @@ def _prioritized_outcome(so_far: _SoFar, clock: StageClock) -> ScenarioResult:
     res = last.result if last else None
     trajs = so_far.planned or []
     limit = (last.limit if last else None) or so_far.limit
-    status = "limit" if limit else ("error" if res is None else ("solved" if trajs else res.status.word))
-    certifications = [t.answer.round.verdict.certification for t in turns
-                      if t.answer.round.verdict is not None and t.answer.round.verdict.certification is not None]
-    so_far.certification = None
-    if certifications:
-        so_far.certification = rounds.Certification(
-            sum(c.in_nlp for c in certifications), sum(c.proved for c in certifications),
-            sum(c.certified for c in certifications), np.concatenate([c.uncertified for c in certifications]),
-            np.concatenate([c.outside for c in certifications]))
-    status = _doubtful(status, so_far)
+    cert = prioritized.certification(turns)
+    status = _doubtful("limit" if limit else ("error" if res is None else ("solved" if trajs else res.status.word)),
+                       so_far, cert)
     if limit is not None and not trajs:
         limit = {**limit, "message": limit["message"] + "; not every vehicle was planned"}
-    results = [a.result for t in turns for a in t.log.attempts]
-    kkt = [r.kkt_s for r in results if r.kkt_s is not None]
-    cert = so_far.certification
-    problems = [t.answer.round.problem for t in turns]
     message = res.message if res else (limit or {}).get("message", "")
     if turns and not trajs and res is not None:
         message = f"vehicle {turns[-1].vehicle}: {message}"
+    problems = [t.answer.round.problem for t in turns]
     return ScenarioResult(
-        scenario=plan.scenario if plan else None, status=status,
-        solve_result_num=res.solve_result_num if res else None, message=message,
-        objective_scaled=prioritized.objective_scaled(plan.scenario, trajs) if trajs else None,
-        iterations=sum(r.iterations or 0 for r in results) if res else None,
-        solver_time_s=sum(r.solver_time_s or 0.0 for r in results) if res else None,
-        times=clock.times, trajectories=trajs, checks=so_far.checks, files=dict(so_far.files),
+        status=status, solve_result_num=res.solve_result_num if res else None, message=message,
+        objective_scaled=prioritized.objective_scaled(plan.scenario, trajs) if trajs else None, trajectories=trajs,
         n_vars=sum(p.model.n_vars for p in problems), n_cons=sum(p.model.n_cons for p in problems),
-        n_pair_intervals=sum(p.n_pair_intervals for p in problems),
-        solver=str(so_far.solver.path) if so_far.solver else None,
-        solver_options=so_far.solver.options(warm=False) if so_far.solver else {},
-        wall_time_s=clock.elapsed(), limit=limit, result=None, avoidance="rounds", planner="prioritized",
-        rounds=prioritized.records(turns), pairs_certified=None if cert is None else cert.proved + cert.certified,
-        pairs_uncertified=None if cert is None else cert.n_uncertified,
-        kkt_time_s=(sum(kkt) if kkt else None) if res else None, initial_durations=so_far.initial_durations)
+        n_pair_intervals=sum(p.n_pair_intervals for p in problems), limit=limit, result=None,
+        avoidance="rounds", planner="prioritized", rounds=prioritized.records(turns),
+        **_shared_fields(so_far, clock, [a.result for t in turns for a in t.log.attempts], res is not None, cert))
 
 
-def _doubtful(status: str, so_far: _SoFar) -> str:
+def _shared_fields(so_far: _SoFar, clock: StageClock, results: list[Result], solved: bool,
+                   cert: rounds.Certification | None) -> dict[str, Any]:
+    """The fields of a ScenarioResult that either planner fills alike: totals over every solver
+    run (``results``; None when no run returned a result), times, checks, files, the solver and
+    the certification ``cert`` of the pairs left out."""
+    kkt = [r.kkt_s for r in results if r.kkt_s is not None]
+    solver = so_far.solver
+    return {
+        "scenario": so_far.plan.scenario if so_far.plan else None,
+        "iterations": sum(r.iterations or 0 for r in results) if solved else None,
+        "solver_time_s": sum(r.solver_time_s or 0.0 for r in results) if solved else None,
+        "kkt_time_s": (sum(kkt) if kkt else None) if solved else None,
+        "times": clock.times, "wall_time_s": clock.elapsed(), "checks": so_far.checks, "files": dict(so_far.files),
+        "solver": str(solver.path) if solver else None, "solver_options": solver.options(warm=False) if solver else {},
+        "pairs_certified": None if cert is None else cert.proved + cert.certified,
+        "pairs_uncertified": None if cert is None else cert.n_uncertified,
+        "initial_durations": so_far.initial_durations,
+    }
+
+
+def _doubtful(status: str, so_far: _SoFar, cert: rounds.Certification | None) -> str:
     """``solved`` becomes ``solved_doubtful`` when a left-out interval pair has no certificate, or
     when refinement ran out of passes with the polynomials still closer than its threshold."""
     if status != "solved":
         return status
-    if so_far.certification is not None and so_far.certification.n_uncertified:
+    if cert is not None and cert.n_uncertified:
         return "solved_doubtful"
     separation = (so_far.checks or {}).get("separation")
     threshold = so_far.plan.rounds.threshold

@@ -10,13 +10,13 @@ objective is the sum of the vehicles' finishing times, each as good as the vehic
 """
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from modelgen.errors import ModelgenError
+from modelgen.trajectory import rounds
 from modelgen.trajectory.round_loop import Answer, RoundLog, RoundPlan, SolverSetup, WriteSettings, run_rounds, settle
 from modelgen.trajectory.scenario import Scenario
 from modelgen.trajectory.solution import Trajectory
@@ -44,38 +44,38 @@ class VehiclePlan:
 
 
 def plan_in_turn(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list[Trajectory], solver: SolverSetup,
-                 files: WriteSettings, done: list[VehiclePlan],
-                 on_vehicle: Callable[[int, VehiclePlan], None] | None = None) -> list[Trajectory] | None:
+                 files: WriteSettings, done: list[VehiclePlan]) -> list[Trajectory] | None:
     """Plan the vehicles one after the other; each turn lands in ``done``. The trajectories of all
     vehicles in order, or None once a vehicle's NLP ends without a solution."""
     if sc.effort > 0:
         raise ModelgenError(f"scenario {sc.name}: prioritized planning supports the minimum-time objective only "
                             "(the scenario's [objective] effort is not 0)")
     planned: list[Trajectory] = []
+    boxes: list[tuple[np.ndarray, np.ndarray]] = []
     folder = files.folder / "prioritized"
     folder.mkdir(parents=True, exist_ok=True)
     for k, guess in enumerate(guesses):
-        turn = _plan_vehicle(clock, sc, plan, k, guess, planned, solver, replace(files, folder=folder))
+        turn = _plan_vehicle(clock, sc, plan, k, guess, planned, boxes, solver, replace(files, folder=folder))
         done.append(turn)
-        if on_vehicle is not None:
-            on_vehicle(k, turn)
         if not turn.solved:
             return None
         planned.append(turn.trajectory())
+        boxes.append(_box(planned[-1]))
     return planned
 
 
 def _plan_vehicle(clock: StageClock, sc: Scenario, plan: RoundPlan, k: int, guess: Trajectory,
-                  planned: list[Trajectory], solver: SolverSetup, files: WriteSettings) -> VehiclePlan:
-    """Vehicle ``k`` against the planned vehicles near it, again with more of them until its
-    solution stays clear of the boxes of those left out."""
+                  planned: list[Trajectory], boxes: list[tuple[np.ndarray, np.ndarray]], solver: SolverSetup,
+                  files: WriteSettings) -> VehiclePlan:
+    """Vehicle ``k`` against the planned vehicles near it (``boxes``: their space–time boxes),
+    again with more of them until its solution stays clear of the boxes of those left out."""
     distance = NEAR_MARGIN * sc.separation.distance if sc.separation else 0.0
-    near = _near(guess, planned, distance) if sc.separation else []
+    near = _near(guess, boxes, distance) if sc.separation else []
     while True:
         turn = _solve_vehicle(clock, sc, plan, k, guess, planned, near, solver, files)
         if not turn.solved or not sc.separation:
             return turn
-        reached = sorted(set(_near(turn.trajectory(), planned, distance)) - set(near))
+        reached = sorted(set(_near(turn.trajectory(), boxes, distance)) - set(near))
         if not reached:
             return turn
         near = sorted(set(near) | set(reached))
@@ -96,16 +96,15 @@ def _solve_vehicle(clock: StageClock, sc: Scenario, plan: RoundPlan, k: int, gue
     return VehiclePlan(name, tuple(sc.vehicles[j].name for j in near), log, settle(clock, log, sub_files))
 
 
-def _near(trajectory: Trajectory, planned: list[Trajectory], distance: float) -> list[int]:
-    """The planned vehicles whose space–time boxes come within ``distance`` of ``trajectory``'s."""
+def _near(trajectory: Trajectory, boxes: list[tuple[np.ndarray, np.ndarray]], distance: float) -> list[int]:
+    """The planned vehicles whose space–time boxes come within ``distance`` of ``trajectory``'s in
+    space and overlap it in time."""
+    if not boxes:
+        return []
     low, high = _box(trajectory)
-    found = []
-    for j, other in enumerate(planned):
-        other_low, other_high = _box(other)
-        gap = np.maximum(other_low - high, low - other_high)
-        if (gap[:-1] <= distance).all() and gap[-1] <= 0.0:
-            found.append(j)
-    return found
+    lows, highs = np.array([b[0] for b in boxes]), np.array([b[1] for b in boxes])
+    gap = np.maximum(lows - high, low - highs)
+    return np.flatnonzero((gap[:, :-1] <= distance).all(axis=1) & (gap[:, -1] <= 0.0)).tolist()
 
 
 def _box(trajectory: Trajectory) -> tuple[np.ndarray, np.ndarray]:
@@ -120,6 +119,17 @@ def objective_scaled(sc: Scenario, trajectories: list[Trajectory]) -> float:
     """The scenario's minimum-time objective at the planned trajectories, in its scaled time unit."""
     weights = np.array([v.weight for v in sc.vehicles])
     return float(np.sum(weights * np.array([tr.tf for tr in trajectories])) / sc.time)
+
+
+def certification(done: list[VehiclePlan]) -> rounds.Certification | None:
+    """The turns' certifications of the pairs left out of their NLPs, added up (None without any)."""
+    found = [t.answer.round.verdict.certification for t in done
+             if t.answer.round.verdict is not None and t.answer.round.verdict.certification is not None]
+    if not found:
+        return None
+    return rounds.Certification(sum(c.in_nlp for c in found), sum(c.proved for c in found),
+                                sum(c.certified for c in found), np.concatenate([c.uncertified for c in found]),
+                                np.concatenate([c.outside for c in found]))
 
 
 def records(done: list[VehiclePlan]) -> list[dict[str, Any]]:

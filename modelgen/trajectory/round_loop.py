@@ -260,9 +260,9 @@ def judge(clock: StageClock, sc: Scenario, plan: RoundPlan, solved: Round, passe
     if plan.in_rounds and prob.zone is not None:
         certification, added = clock.timed("certify", lambda: _certified_and_near(prob, trajs, plan.margin),
                                            lambda found: certify_line(*found))
-    pairs = rounds.merge(prob.pairs, added) if _room_for_more(plan, solved, added) else prob.pairs
     refined = None
     if plan.refine and passes_done < plan.max_passes:
+        pairs = rounds.merge(prob.pairs, added) if _room_for_more(plan, solved, added) else prob.pairs
         refined = clock.timed("refine", lambda: _refined(sc, plan, prob, trajs, pairs),
                               lambda found: refine_line(prob, found))
     return Verdict(certification, added, refined)
@@ -308,7 +308,7 @@ def refinement_passes(log: RoundLog) -> int:
 
 
 def first_refined(log: RoundLog) -> Round | None:
-    """The last round before refinement began: the answer kept should a refined NLP fail."""
+    """The round whose verdict first refined the evaluation points: the answer kept should a refined NLP fail."""
     return next((r for r in log.rounds if r.verdict is not None and r.verdict.refined is not None), None)
 
 
@@ -330,7 +330,7 @@ def run_rounds(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list[T
                files: WriteSettings, log: RoundLog) -> None:
     """Solve round after round until a round changes nothing or ends without a solution; the
     rounds land in ``log``. A refinement sets the unrefined answer's files aside, to be dropped
-    once a refined round is solved or restored should the refined NLP fail (:func:`answer`)."""
+    once a refined round is solved or restored should the refined NLP fail (:func:`settle`)."""
     inputs = first_inputs(clock, sc, plan, guesses)
     while inputs is not None:
         solved = solve_round(clock, sc, plan, len(log.rounds) + 1, inputs, guesses, solver, files, log)

@@ -67,3 +67,9 @@ def test_the_indexed_certification_matches_every_pair_with_fixed_vehicles():
     assert (indexed.in_nlp, indexed.proved, indexed.certified) == (every.in_nlp, every.proved, every.certified)
     np.testing.assert_array_equal(indexed.uncertified, every.uncertified)
     assert not ((indexed.outside[:, 0] == 0) & (indexed.outside[:, 1] == 2)).any()   # two fixed vehicles
+
+
+def test_a_control_effort_objective_is_refused_by_the_prioritized_planner():
+    with_effort = replace(schema.load("table1_case2"), effort=0.1)
+    with pytest.raises(ModelgenError, match="minimum-time objective only"):
+        solve_scenario(with_effort, SolveOptions(planner="prioritized"))
