@@ -19,6 +19,7 @@ from ..model.model import Model
 from .tokens import Fixing
 
 SORT_SAMPLE = 64  # rows that decide whether one column order sorts a family's rows
+BLOCK_ROWS = 1 << 16  # rows per block of the whole-family passes that need a temporary per row
 
 
 @dataclass
@@ -140,29 +141,40 @@ def _prepare(body: Affine, fixing: Fixing) -> _Prepared:
                      (grouped[0][free], grouped[1][free]), shift)
 
 
-def _family_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-row counts, columns and values of one family's entries, columns sorted within rows.
+def _family_entries(body: _Prepared, rank: np.ndarray, cols_out: np.ndarray, vals_out: np.ndarray) -> np.ndarray:
+    """One family's entries, columns sorted within rows, written at the start of ``cols_out`` and
+    ``vals_out``; returns the per-row counts.
 
     The family's occurrences form a matrix with one row per instance (linear terms first, then the
-    nonlinear occurrences); it is sorted along rows. ``rank`` maps model variables to columns and
-    -1 (padding, fixed) to a column past the last, sorted last and dropped. Without repeated
-    columns in a row (the usual case) entries are kept in place; otherwise equal neighbours are
-    merged with ``reduceat``.
+    nonlinear occurrences); it is sorted along rows, in place in the output where one column order
+    sorts it. ``rank`` maps model variables to columns and -1 (padding, fixed) to a column past the
+    last, sorted last and dropped. Without repeated columns in a row (the usual case) entries are
+    kept in place; otherwise equal neighbours are merged with ``reduceat``.
     """
-    linear = body.var.shape[1]
     past = rank[-1]
     if len(body.grouped[0]):
-        return _sparse_entries(body, rank)
-    cols = rank[np.hstack([body.var, body.nonlinear]) if body.nonlinear.shape[1] else body.var]
-    vals = np.hstack([body.coef, np.zeros(body.nonlinear.shape)]) if body.nonlinear.shape[1] else body.coef
-    cols, vals, is_linear = _sort_rows(cols, vals, np.arange(cols.shape[1]) < linear)
+        counts, cols, vals = _sparse_entries(body, rank)
+        return _placed(counts, cols, vals, cols_out, vals_out)
+    size, width = body.var.shape[0], body.var.shape[1] + body.nonlinear.shape[1]
+    cols, vals, is_linear = _sorted_rows(body.var, body.coef, body.nonlinear, rank,
+                                         cols_out[:size * width].reshape(size, width),
+                                         vals_out[:size * width].reshape(size, width))
     real = cols != past
     if cols.shape[1] > 1 and (real[:, 1:] & (cols[:, 1:] == cols[:, :-1])).any():
-        return _merge_repeats(cols, vals, ~is_linear, real)
+        return _placed(*_merge_repeats(cols, vals, ~is_linear, real), cols_out, vals_out)
     keep = ((vals != 0) | ~is_linear) & real
     if keep.all():
-        return np.full(len(cols), cols.shape[1]), cols.reshape(-1), vals.reshape(-1)
-    return keep.sum(axis=1), cols[keep], vals[keep]
+        return _placed(np.full(size, width), cols.reshape(-1), vals.reshape(-1), cols_out, vals_out)
+    return _placed(keep.sum(axis=1), cols[keep], vals[keep], cols_out, vals_out)
+
+
+def _placed(counts: np.ndarray, cols: np.ndarray, vals: np.ndarray, cols_out: np.ndarray,
+            vals_out: np.ndarray) -> np.ndarray:
+    """``counts``, after copying the entries to the start of the outputs unless they are there already."""
+    if cols.size and cols.ctypes.data != cols_out.ctypes.data:
+        cols_out[:cols.size] = cols
+        vals_out[:vals.size] = vals
+    return counts
 
 
 def _sparse_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -185,23 +197,41 @@ def _sparse_entries(body: _Prepared, rank: np.ndarray) -> tuple[np.ndarray, np.n
     return np.bincount(rows, minlength=size), cols, summed[keep]
 
 
-def _sort_rows(cols: np.ndarray, vals: np.ndarray, linear: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``cols`` sorted within each row, ``vals`` and the per-column ``linear`` flags carried along.
+def _sorted_rows(var: np.ndarray, coef: np.ndarray, nonlinear: np.ndarray, rank: np.ndarray,
+                 cols: np.ndarray, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each row's occurrences (linear terms, then nonlinear ones) as columns sorted within the row,
+    with their coefficients (0 for nonlinear ones) and whether each is linear.
 
-    One column permutation (the first row's order) sorts most rows of a template; only the rows it
-    leaves unsorted get a per-row ``argsort``.
+    One column permutation (the first row's order) sorts most rows of a template: then the result
+    is written into ``cols`` and ``vals`` (one row per instance), and only the rows it leaves
+    unsorted get a per-row ``argsort``. Otherwise the result is new arrays.
     """
-    if cols.shape[0] == 0 or cols.shape[1] < 2:
-        return cols, vals, np.broadcast_to(linear, cols.shape)
-    first = np.argsort(cols[0], kind="stable")
-    sample = cols[:SORT_SAMPLE, first]
-    if (np.diff(sample, axis=1) < 0).any():   # rows of different orders (random pairs): sort each
-        order = np.argsort(cols, axis=1, kind="stable")
-        return (np.take_along_axis(cols, order, axis=1), np.take_along_axis(vals, order, axis=1),
-                np.take_along_axis(np.broadcast_to(linear, cols.shape), order, axis=1))
-    cols, vals = cols[:, first], vals[:, first]
-    flags = np.broadcast_to(linear[first], cols.shape)
-    unsorted = (np.diff(cols, axis=1) < 0).any(axis=1)
+    size, linear = var.shape[0], var.shape[1]
+    flags = np.arange(linear + nonlinear.shape[1]) < linear
+
+    def occurrences(rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        if not nonlinear.shape[1]:
+            return rank[var[rows]], coef[rows]
+        return rank[np.hstack([var[rows], nonlinear[rows]])], np.hstack([coef[rows], np.zeros(nonlinear[rows].shape)])
+
+    if size == 0 or len(flags) < 2:
+        all_cols, all_vals = occurrences(slice(None))
+        return all_cols, all_vals, np.broadcast_to(flags, all_cols.shape)
+    head, _ = occurrences(slice(0, SORT_SAMPLE))
+    first = np.argsort(head[0], kind="stable")
+    if (np.diff(head[:, first], axis=1) < 0).any():   # rows of different orders (random pairs): sort each
+        all_cols, all_vals = occurrences(slice(None))
+        order = np.argsort(all_cols, axis=1, kind="stable")
+        return (np.take_along_axis(all_cols, order, axis=1), np.take_along_axis(all_vals, order, axis=1),
+                np.take_along_axis(np.broadcast_to(flags, all_cols.shape), order, axis=1))
+    unsorted = np.zeros(size, dtype=bool)
+    for start in range(0, size, BLOCK_ROWS):   # by blocks, so that no temporary is family-sized
+        rows = slice(start, start + BLOCK_ROWS)
+        block_cols, block_vals = occurrences(rows)
+        np.take(block_cols, first, axis=1, out=cols[rows])
+        np.take(block_vals, first, axis=1, out=vals[rows])
+        unsorted[rows] = (cols[rows, 1:] < cols[rows, :-1]).any(axis=1)
+    flags = np.broadcast_to(flags[first], cols.shape)
     if unsorted.any():
         order = np.argsort(cols[unsorted], axis=1, kind="stable")
         cols[unsorted] = np.take_along_axis(cols[unsorted], order, axis=1)
@@ -227,14 +257,23 @@ def _merge_repeats(cols: np.ndarray, vals: np.ndarray, nonlinear: np.ndarray,
 
 
 def _entries(bodies: list[_Prepared], rank: np.ndarray) -> Entries:
-    """Jacobian (or gradient) rows of ``bodies`` in order: duplicates summed, zero linear terms dropped."""
-    parts = [_family_entries(b, rank) for b in bodies if len(b.shift)]
-    counts = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
-    indptr = np.zeros(len(counts) + 1, dtype=np.int64)
-    np.cumsum(counts, out=indptr[1:])
-    if not parts:
-        return Entries(indptr, np.zeros(0, np.int64), np.zeros(0))
-    return Entries(indptr, np.concatenate([p[1] for p in parts]), np.concatenate([p[2] for p in parts]))
+    """Jacobian (or gradient) rows of ``bodies`` in order: duplicates summed, zero linear terms dropped.
+
+    Each family writes its entries straight into arrays sized for all occurrences, so the entries
+    are never concatenated (memory a process touches first is costly to map); the unused tail is
+    never touched.
+    """
+    bodies = [b for b in bodies if len(b.shift)]
+    bound = sum(b.var.size + b.nonlinear.size + len(b.grouped[0]) for b in bodies)
+    cols, vals = np.empty(bound, dtype=np.int64), np.empty(bound)
+    counts, at = [], 0
+    for body in bodies:
+        counts.append(_family_entries(body, rank, cols[at:], vals[at:]))
+        at += int(counts[-1].sum())
+    indptr = np.zeros(sum(len(c) for c in counts) + 1, dtype=np.int64)
+    if counts:
+        np.cumsum(np.concatenate(counts), out=indptr[1:])
+    return Entries(indptr, cols[:at], vals[:at])
 
 
 def _mark(arrays: list[np.ndarray], n_vars: int) -> np.ndarray:
@@ -242,6 +281,16 @@ def _mark(arrays: list[np.ndarray], n_vars: int) -> np.ndarray:
     mark = np.zeros(n_vars + 1, dtype=bool)
     for array in arrays:
         mark[array.reshape(-1)] = True
+    return mark[:n_vars]
+
+
+def _mark_linear(bodies: list[_Prepared], n_vars: int) -> np.ndarray:
+    """Variables with a non-zero linear coefficient in ``bodies``, marked block by block of rows."""
+    mark = np.zeros(n_vars + 1, dtype=bool)
+    for body in bodies:
+        for start in range(0, len(body.var), BLOCK_ROWS):
+            rows = slice(start, start + BLOCK_ROWS)
+            mark[body.var[rows][body.coef[rows] != 0]] = True
     return mark[:n_vars]
 
 
@@ -267,7 +316,7 @@ def layout(model: Model) -> Layout:
     objectives = [_prepare(o.body, fixing) for o in model.objectives]
     in_cons = _mark([v for r in rows for v in r.nonlinear_variables()], n)
     in_objs = _mark([v for o in objectives for v in o.nonlinear_variables()], n)
-    used = in_cons | in_objs | _mark([np.where(r.coef != 0, r.var, -1) for r in rows + objectives], n)
+    used = in_cons | in_objs | _mark_linear(rows + objectives, n)
     lb, ub, init = model.flat_bounds()
     integer = model.flat_integer()
     binary = integer & (lb >= 0) & (ub <= 1)

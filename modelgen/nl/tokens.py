@@ -5,7 +5,9 @@ takes in each instance (a grouped sum takes more in a longer group, a sub-tree w
 all fixed takes one, the number it folds to) and writes its tokens at positions computed from those
 counts with whole-array operations. A block of instances becomes one flat stream of token kinds,
 integer payloads and number payloads in output order, which the text and binary back ends format
-without a Python loop over instances or over the terms of a long sum.
+without a Python loop over instances or over the terms of a long sum. Where every instance of a
+block has the same tokens (most families), the plan gives the block as columns instead, one per
+token position, and no stream is built.
 """
 from __future__ import annotations
 
@@ -41,6 +43,16 @@ class Stream:
     starts: np.ndarray  # (instances + 1,)
 
 
+@dataclass(frozen=True)
+class Column:
+    """One token position of a block of instances: its kind, and its payload, one value for the
+    whole block (a scalar) or one per instance (an array)."""
+
+    kind: int
+    integer: np.ndarray | int = 0
+    number: np.ndarray | float = 0.0
+
+
 class Plan(ABC):
     """The tokens of one template node over ``counts.size`` elements (``counts[e]`` tokens for element ``e``)."""
 
@@ -49,6 +61,11 @@ class Plan(ABC):
     @abstractmethod
     def place(self, out: Stream, elements: np.ndarray, starts: np.ndarray) -> None:
         """Write the tokens of ``elements`` (flat element numbers) from positions ``starts`` on."""
+
+    @abstractmethod
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        """The tokens of ``elements`` by position, when all of them have the same token kinds,
+        operators and operand counts; None otherwise."""
 
 
 class _Number(Plan):
@@ -60,6 +77,9 @@ class _Number(Plan):
         out.kind[starts] = NUMBER
         out.number[starts] = self.values if np.ndim(self.values) == 0 else self.values[elements]
 
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        return [Column(NUMBER, number=self.values if np.ndim(self.values) == 0 else self.values[elements])]
+
 
 class _Variable(Plan):
     def __init__(self, index: np.ndarray):
@@ -69,6 +89,9 @@ class _Variable(Plan):
     def place(self, out: Stream, elements: np.ndarray, starts: np.ndarray) -> None:
         out.kind[starts] = VAR
         out.integer[starts] = self.index[elements]
+
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        return [Column(VAR, self.index[elements])]
 
 
 class _Operator(Plan):
@@ -85,6 +108,15 @@ class _Operator(Plan):
         for operand in self.operands:
             operand.place(out, elements, at)
             at = at + operand.counts[elements]
+
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        out = [Column(OP, self.code)]
+        for operand in self.operands:
+            columns = operand.columns(elements)
+            if columns is None:
+                return None
+            out += columns
+        return out
 
 
 class _Terms(Plan):
@@ -117,6 +149,21 @@ class _Terms(Plan):
         first = np.cumsum(terms) - terms
         self.inner.place(out, inner, (starts + head)[owner] + before - before[first][owner])
 
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        terms = self.terms[elements]
+        if len(terms) == 0 or (terms != terms[0]).any():
+            return None
+        count = int(terms[0])
+        out = {0: [Column(NUMBER, number=0.0)], 1: [], 2: [Column(OP, PLUS)]}.get(
+            count, [Column(OP, SUMLIST), Column(COUNT, count)])
+        first = self.indptr[elements]
+        for term in range(count):
+            columns = self.inner.columns(first + term)
+            if columns is None:
+                return None
+            out += columns
+        return out
+
 
 class _Folded(Plan):
     """Elements where the sub-tree's variables are all fixed take one number instead of the sub-tree."""
@@ -130,6 +177,9 @@ class _Folded(Plan):
         out.kind[starts[folded]] = NUMBER
         out.number[starts[folded]] = self.values[elements[folded]]
         self.inner.place(out, elements[~folded], starts[~folded])
+
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        return None if self.folded[elements].any() else self.inner.columns(elements)
 
 
 @dataclass
@@ -230,6 +280,12 @@ class _Stacked(Plan):
         for j, p in enumerate(self.parts):
             mine = part == j
             p.place(out, element[mine], starts[mine])
+
+    def columns(self, elements: np.ndarray) -> list[Column] | None:
+        element, part = np.divmod(elements, len(self.parts))
+        if len(part) == 0 or (part != part[0]).any():
+            return None
+        return self.parts[int(part[0])].columns(element)
 
 
 def stream(family: Plan, elements: np.ndarray, rows: np.ndarray | None = None) -> Stream:

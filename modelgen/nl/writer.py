@@ -13,11 +13,11 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 
 from ..model.model import Model
+from .background import BackgroundWriter
 from .interruption import InterruptGuard
 from ..templating import render_template
 from .layout import Entries, Layout, layout
@@ -25,7 +25,7 @@ from .names import column_names, row_names
 from .nlmap import NLMap
 from .opcodes import BY_CODE
 from . import textblocks as tb
-from .tokens import COUNT, NUMBER, OP, ROW, VAR, Fixing, Plan, Stream, family_plan, stream
+from .tokens import COUNT, NUMBER, OP, ROW, VAR, Column, Fixing, Plan, Stream, family_plan, stream
 
 CHUNK = 1 << 16
 UNIFORM_ROWS_MIN = 64
@@ -121,7 +121,7 @@ class _Entries(ABC):
 class _Text(_Entries):
     """Text back end: one token a line, optional ``#`` comments, formatted as byte blocks."""
 
-    def __init__(self, out: BinaryIO, var_rank: np.ndarray, var_labels: np.ndarray | None,
+    def __init__(self, out: BackgroundWriter, var_rank: np.ndarray, var_labels: np.ndarray | None,
                  row_labels: np.ndarray | None):
         self.out, self.var_rank = out, var_rank
         self.comments = var_labels is not None
@@ -131,17 +131,14 @@ class _Text(_Entries):
     def write_lines(self, lines: list[str]) -> None:
         self.out.write(("\n".join(lines) + "\n").encode("ascii"))
 
-    def _tokens(self, tokens: Stream, row_key: str = "C") -> bytes:
+    def _tokens(self, tokens: Stream) -> bytes:
         """One line per token: ``C<row>``, ``o<code>``, ``<count>``, ``v<column>``, ``n<number>``,
         formatted for the whole stream at once (each kind's fields masked to its tokens)."""
-        by_columns = self._uniform_tokens(tokens, row_key)
-        if by_columns is not None:
-            return by_columns
         kind, n = tokens.kind, len(tokens.kind)
         is_var, is_number = kind == VAR, kind == NUMBER
         integers = tokens.integer.copy()
         integers[is_var] = self.var_rank[integers[is_var]]
-        blocks = [tb.masked(tb.const_block(text, n), kind == k) for k, text in ((ROW, row_key), (OP, "o"), (VAR, "v"), (NUMBER, "n"))]
+        blocks = [tb.masked(tb.const_block(text, n), kind == k) for k, text in ((ROW, "C"), (OP, "o"), (VAR, "v"), (NUMBER, "n"))]
         blocks += [tb.masked(tb.int_block(integers), ~is_number), tb.masked(tb.number_block(tokens.number), is_number)]
         if self.comments:
             labels = np.zeros(n, dtype=self.label_dtype(tokens))
@@ -153,31 +150,24 @@ class _Text(_Entries):
             blocks += [tb.masked(tb.const_block("\t#", n), labels != b""), (tb.Field("s", labels),)]
         return tb.join(blocks + [tb.const_block("\n", n)], n)
 
-    def _uniform_tokens(self, tokens: Stream, row_key: str) -> bytes | None:
-        """The stream formatted by token position when every instance has the same token kinds (most
-        families): one field per position, constant text where every instance has the same token;
-        None when instances differ (grouped sums, folded constants) or comments are written."""
-        n = len(tokens.starts) - 1
-        width = int(tokens.starts[1] - tokens.starts[0]) if n else 0
-        if n < UNIFORM_ROWS_MIN or self.comments or len(tokens.kind) != n * width:
-            return None
-        kind = tokens.kind.reshape(n, width)
-        if not (kind == kind[0]).all():
-            return None
-        integer, number = tokens.integer.reshape(n, width), tokens.number.reshape(n, width)
-        bits = number.view(np.int64)
-        blocks: list[tb.Block] = []
-        for at, k in enumerate(kind[0]):
-            prefix = {ROW: row_key, OP: "o", COUNT: "", VAR: "v", NUMBER: "n"}[int(k)]
-            if k in (OP, COUNT) and (integer[:, at] == integer[0, at]).all():
-                blocks.append(tb.const_block(f"{prefix}{integer[0, at]}\n", n))
-            elif k == NUMBER and (bits[:, at] == bits[0, at]).all():
-                blocks.append(tb.const_block(f"n{tb.number_strings(number[:1, at])[0]}\n", n))
+    def _columns(self, columns: list[Column], rows: np.ndarray) -> bytes:
+        """Instances that have the same tokens, one field per token position: text where the
+        position's line is the same in every instance, numbers and columns where it varies."""
+        n = len(rows)
+        blocks: list[tb.Block] = [tb.const_block("C", n), tb.int_block(rows)]
+        text = "\n"
+        for column in columns:
+            if column.kind == VAR:
+                blocks += [tb.const_block(text + "v", n), tb.int_block(self.var_rank[column.integer])]
+                text = "\n"
+            elif column.kind == NUMBER and not _same_number(column.number):
+                blocks += [tb.const_block(text + "n", n), tb.number_block(column.number)]
+                text = "\n"
+            elif column.kind == NUMBER:
+                text += f"n{tb.number_strings(np.ravel(column.number)[:1])[0]}\n"
             else:
-                field = (tb.number_block(number[:, at]) if k == NUMBER else
-                         tb.int_block(self.var_rank[integer[:, at]] if k == VAR else integer[:, at]))
-                blocks += ([tb.const_block(prefix, n)] if prefix else []) + [field, tb.const_block("\n", n)]
-        return tb.join(blocks, n)
+                text += f"{'o' if column.kind == OP else ''}{column.integer}\n"
+        return tb.join(blocks + [tb.const_block(text, n)], n)
 
     def label_dtype(self, tokens: Stream) -> np.dtype:
         widths = [OPERATOR_LABELS.dtype.itemsize, self.var_labels.dtype.itemsize]
@@ -189,7 +179,9 @@ class _Text(_Entries):
         """``C`` segments of rows ``first .. first+n-1``, one planned family."""
         for start in range(0, n, CHUNK):
             elements = np.arange(start, min(n, start + CHUNK))
-            self.out.write(self._tokens(stream(family, elements, first + elements)))
+            columns = None if self.comments else _uniform_columns(family, elements)
+            self.out.write(self._tokens(stream(family, elements, first + elements)) if columns is None
+                           else self._columns(columns, first + elements))
 
     def objective(self, index: int, sense: int, name: str, family: Plan) -> None:
         label = f"\t#{name}" if self.comments else ""
@@ -260,7 +252,7 @@ class _Text(_Entries):
 class _Binary(_Entries):
     """Binary back end: one-character keys, 32-bit little-endian ints, 64-bit doubles."""
 
-    def __init__(self, out: BinaryIO, var_rank: np.ndarray):
+    def __init__(self, out: BackgroundWriter, var_rank: np.ndarray):
         self.out, self.var_rank = out, var_rank
 
     def write_lines(self, lines: list[str]) -> None:
@@ -283,10 +275,29 @@ class _Binary(_Entries):
         _put_doubles(buf, offset[is_number] + 1, tokens.number[is_number])
         return buf.tobytes()
 
+    def _columns(self, columns: list[Column], rows: np.ndarray) -> bytes:
+        """Instances that have the same tokens as fixed-size records, one pair of fields (key,
+        value) per token position."""
+        fields: list[tuple[str, str]] = [("C", "S1"), ("row", "<i4")]
+        for at, column in enumerate(columns):
+            if column.kind != COUNT:
+                fields.append((f"key{at}", "S1"))
+            fields.append((f"value{at}", "<f8" if column.kind == NUMBER else "<i4"))
+        records = np.empty(len(rows), dtype=fields)
+        records["C"], records["row"] = b"C", rows
+        for at, column in enumerate(columns):
+            if column.kind != COUNT:
+                records[f"key{at}"] = TOKEN_KEYS[column.kind:column.kind + 1].tobytes()
+            records[f"value{at}"] = (column.number if column.kind == NUMBER else
+                                     self.var_rank[column.integer] if column.kind == VAR else column.integer)
+        return records.tobytes()
+
     def constraints(self, first: int, n: int, family: Plan) -> None:
         for start in range(0, n, CHUNK):
             elements = np.arange(start, min(n, start + CHUNK))
-            self.out.write(self._tokens(stream(family, elements, first + elements)))
+            columns = _uniform_columns(family, elements)
+            self.out.write(self._tokens(stream(family, elements, first + elements)) if columns is None
+                           else self._columns(columns, first + elements))
 
     def objective(self, index: int, sense: int, name: str, family: Plan) -> None:
         self.out.write(b"O" + np.array([index, sense], dtype="<i4").tobytes())
@@ -375,6 +386,22 @@ def _row_runs(entries: Entries) -> list[tuple[np.ndarray, int]]:
     if pending < len(present):
         pieces.append((present[pending:], 0))
     return pieces
+
+
+def _uniform_columns(family: Plan, elements: np.ndarray) -> list[Column] | None:
+    """The instances' tokens by position, when they all have the same tokens and there are at
+    least as many instances as positions (so that each position's array operations pay)."""
+    if len(elements) < UNIFORM_ROWS_MIN or family.counts[elements[0]] > len(elements):
+        return None
+    return family.columns(elements)
+
+
+def _same_number(values: np.ndarray | float) -> bool:
+    """Whether a position's numbers are one value (bit for bit) in every instance."""
+    if np.ndim(values) == 0:
+        return True
+    bits = np.asarray(values, dtype=np.float64).view(np.int64)
+    return bool((bits == bits[0]).all())
 
 
 def _put_doubles(buf: np.ndarray, offsets: np.ndarray, values: np.ndarray) -> None:
@@ -486,7 +513,7 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     guard = InterruptGuard()  # SIGTERM and Ctrl-C raise, so that `finally` removes the temporary files
     try:
         guard.start()
-        with open(temps[".nl"], "wb") as out:
+        with open(temps[".nl"], "wb") as file, BackgroundWriter(file) as out:
             out.write(header.encode("ascii"))
             text_comments = comments and not binary
             back = (_Binary(out, lay.var_rank) if binary else
