@@ -1,8 +1,9 @@
 """The .nl writer: a Model, laid out by :mod:`.layout`, into text (``g``) or binary (``b``) files.
 
 Segments are written in the order C, O, d, x, r, b, k, J, G, S. Every segment is produced with
-whole-array operations: a family's expression is planned once (:mod:`.tokens`) and the token
-stream of all its instances is formatted together. Files are written under temporary names and renamed only when
+whole-array operations: a family's expression is planned once (:mod:`.tokens`) and all its
+instances are formatted together, by token position where they all have the same tokens. Files are
+written under temporary names, on a thread of their own (:mod:`.background`), and renamed only when
 complete, so a failure never leaves a half-written ``.nl`` behind.
 """
 from __future__ import annotations
