@@ -68,6 +68,7 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
     adj_p_[j + 1] = static_cast<int>(adj_i_.size());
   }
   perm_.clear();
+  amd_.clear();
   zero_diag_.assign(n, 0);
   reorders_ = 0;
   unmatched_ = 0;
@@ -79,13 +80,19 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
 // Each eliminated prefix then has a perfect matching (partners in pairs, the others on their
 // diagonals), so no pivot vanishes structurally; a 1x1 order cannot give every matrix that,
 // and a node left without a partner goes last (Ipopt then regularizes and factorizes again).
-std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) const {
+// AMD itself sees only the pattern, so its order is computed once per pattern and every re-order
+// adjusts that same order.
+std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) {
   const int n = n_;
-  std::vector<int> amd(n), perm;
-  double control[AMD_CONTROL], info[AMD_INFO];
-  amd_defaults(control);
-  if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd.data(), control, info) < AMD_OK)
-    for (int i = 0; i < n; ++i) amd[i] = i;
+  if (static_cast<int>(amd_.size()) != n) {
+    amd_.resize(n);
+    double control[AMD_CONTROL], info[AMD_INFO];
+    amd_defaults(control);
+    if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd_.data(), control, info) < AMD_OK)
+      for (int i = 0; i < n; ++i) amd_[i] = i;
+  }
+  const std::vector<int>& amd = amd_;
+  std::vector<int> perm;
   std::vector<char> emitted(n, 0), waiting(n, 0), claimed(n, 0);
   std::vector<std::vector<int>> waiters(n);
   auto free_partner = [&](int v) {

@@ -75,7 +75,7 @@ class SparseLDLT {
 
  private:
   bool choose_order(const std::vector<char>& zero_diag);
-  std::vector<int> amd_order(const std::vector<char>& zero_diag) const;
+  std::vector<int> amd_order(const std::vector<char>& zero_diag);
   std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
                                int& unmatched) const;
   long elimination_tree(const std::vector<int>& perm, std::vector<int>& parent, std::vector<int>& lnz) const;
@@ -88,6 +88,7 @@ class SparseLDLT {
   std::vector<int> row_, col_;            // the pattern, lower triangle (row >= col)
   std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
   std::vector<int> perm_;                 // new index k holds old node perm_[k]
+  std::vector<int> amd_;                  // AMD's order of the pattern, before the zero-diagonal pairing
   std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
   std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
   std::vector<int> parent_, lp_;          // elimination tree, column pointers of L

@@ -1,9 +1,12 @@
-// ldltcheck.cpp - SparseLDLT on one matrix, for the tests:
-//   ldltcheck [amd|metis|auto [auto|simplicial|supernodal]] < matrix
+// ldltcheck.cpp - SparseLDLT on one matrix or a sequence of them, for the tests:
+//   ldltcheck [amd|metis|auto [auto|simplicial|supernodal]] < matrices
 //
-// Input (whitespace separated): n nz, then nz lines "row col value" (0-based), then n
-// right-hand-side values.  Output: "singular rank" or "ok negatives factor_entries supernodes
-// widest_supernode" followed by the n solution values, one per line.
+// Input (whitespace separated), per matrix: n nz, then nz lines "row col value" (0-based), then n
+// right-hand-side values.  One factorization object takes them all in turn, as Ipopt's calls do:
+// a matrix with the pattern of the one before only brings new values, any other a new pattern.
+// Output per matrix: "singular rank orders" or "ok negatives factor_entries supernodes
+// widest_supernode orders" followed by the n solution values, one per line (orders: the orders
+// chosen so far).
 #include <cstdio>
 #include <cstring>
 #include <vector>
@@ -28,34 +31,47 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  int n = 0, nz = 0;
-  if (std::scanf("%d %d", &n, &nz) != 2 || n < 1 || nz < 0) {
-    std::fprintf(stderr, "ldltcheck: expected 'n nz' on the first line\n");
-    return 2;
-  }
-  std::vector<int> row(nz), col(nz);
-  std::vector<double> val(nz), b(n);
-  for (int k = 0; k < nz; ++k)
-    if (std::scanf("%d %d %lf", &row[k], &col[k], &val[k]) != 3) {
-      std::fprintf(stderr, "ldltcheck: entry %d: expected 'row col value'\n", k + 1);
+  std::vector<int> row, col, last_row, last_col;
+  int last_n = 0;
+  for (int matrix = 1;; ++matrix) {
+    int n = 0, nz = 0;
+    const int got = std::scanf("%d %d", &n, &nz);
+    if (got == EOF && matrix > 1) break;
+    if (got != 2 || n < 1 || nz < 0) {
+      std::fprintf(stderr, "ldltcheck: matrix %d: expected 'n nz' first\n", matrix);
       return 2;
     }
-  for (int i = 0; i < n; ++i)
-    if (std::scanf("%lf", &b[i]) != 1) {
-      std::fprintf(stderr, "ldltcheck: right-hand side %d missing\n", i + 1);
-      return 2;
+    row.assign(nz, 0);
+    col.assign(nz, 0);
+    std::vector<double> val(nz), b(n);
+    for (int k = 0; k < nz; ++k)
+      if (std::scanf("%d %d %lf", &row[k], &col[k], &val[k]) != 3) {
+        std::fprintf(stderr, "ldltcheck: matrix %d, entry %d: expected 'row col value'\n", matrix, k + 1);
+        return 2;
+      }
+    for (int i = 0; i < n; ++i)
+      if (std::scanf("%lf", &b[i]) != 1) {
+        std::fprintf(stderr, "ldltcheck: matrix %d: right-hand side %d missing\n", matrix, i + 1);
+        return 2;
+      }
+    if (n != last_n || row != last_row || col != last_col) {
+      if (!f.set_pattern(n, nz, row.data(), col.data())) {
+        std::fprintf(stderr, "ldltcheck: matrix %d: an index is out of range\n", matrix);
+        return 2;
+      }
+      last_n = n;
+      last_row = row;
+      last_col = col;
     }
-  if (!f.set_pattern(n, nz, row.data(), col.data())) {
-    std::fprintf(stderr, "ldltcheck: an index is out of range\n");
-    return 2;
+    if (f.factor(val.data()) != nlsolve::SparseLDLT::Status::ok) {
+      std::printf("singular %d %ld\n", f.rank(), f.orders());
+      continue;
+    }
+    f.solve(b.data());
+    std::printf("ok %d %ld %d %d %ld\n", f.negatives(), f.factor_entries(),
+                f.chosen_kernel() == nlsolve::SparseLDLT::Kernel::supernodal ? f.supernodes() : 0,
+                f.widest_supernode(), f.orders());
+    for (double x : b) std::printf("%.17g\n", x);
   }
-  if (f.factor(val.data()) != nlsolve::SparseLDLT::Status::ok) {
-    std::printf("singular %d\n", f.rank());
-    return 0;
-  }
-  f.solve(b.data());
-  std::printf("ok %d %ld %d %d\n", f.negatives(), f.factor_entries(),
-              f.chosen_kernel() == nlsolve::SparseLDLT::Kernel::supernodal ? f.supernodes() : 0, f.widest_supernode());
-  for (double x : b) std::printf("%.17g\n", x);
   return 0;
 }

@@ -22,14 +22,32 @@ def ldltcheck(driver):
 KERNELS = ["simplicial", "supernodal"]
 
 
-def run_ldltcheck(exe, rows, cols, vals, n, rhs, ordering="amd", kernel="auto"):
-    """Run ldltcheck; returns its words: status and numbers, then the solution."""
-    lines = [f"{n} {len(rows)}"] + [f"{int(r)} {int(c)} {float(v)!r}" for r, c, v in zip(rows, cols, vals)]
-    lines += [repr(float(b)) for b in rhs]
+def run_sequence(exe, matrices, ordering="amd", kernel="auto"):
+    """Run ldltcheck on matrices ``[(rows, cols, vals, n, rhs), ...]``, factorized in turn by one object;
+    per matrix its words: status and numbers, then the solution."""
+    lines = []
+    for rows, cols, vals, n, rhs in matrices:
+        lines += [f"{n} {len(rows)}"] + [f"{int(r)} {int(c)} {float(v)!r}" for r, c, v in zip(rows, cols, vals)]
+        lines += [repr(float(b)) for b in rhs]
     out = subprocess.run([str(exe), ordering, kernel], input="\n".join(lines) + "\n", capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0, out.stderr
-    return out.stdout.split()
+    words, results = out.stdout.split(), []
+    for *_, n, _ in matrices:
+        size = 3 if words[0] == "singular" else 6 + n
+        results.append(words[:size])
+        words = words[size:]
+    assert not words
+    return results
+
+
+def run_ldltcheck(exe, rows, cols, vals, n, rhs, ordering="amd", kernel="auto"):
+    """Run ldltcheck on one matrix; returns its words: status and numbers, then the solution."""
+    return run_sequence(exe, [(rows, cols, vals, n, rhs)], ordering, kernel)[0]
+
+
+def solution(words):
+    return np.array([float(w) for w in words[6:]])
 
 
 def factor(exe, rows, cols, vals, n, rhs, kernel="auto"):
@@ -37,7 +55,7 @@ def factor(exe, rows, cols, vals, n, rhs, kernel="auto"):
     words = run_ldltcheck(exe, rows, cols, vals, n, rhs, kernel=kernel)
     if words[0] == "singular":
         return "singular", int(words[1]), None
-    return "ok", int(words[1]), np.array([float(w) for w in words[5:]])
+    return "ok", int(words[1]), solution(words)
 
 
 def triplets(A, rng, duplicates=True):
@@ -134,17 +152,52 @@ def test_pure_constraint_block_is_singular(ldltcheck, kernel):
     assert status == "singular" and rank == np.linalg.matrix_rank(A)
 
 
+# Regular, with a zero diagonal at node 0; in its first order the pivot of a node with a non-zero
+# diagonal cancels exactly (found by search over small integer matrices).
+CANCELLING = np.array([[0.0, 0.0, -1.0, 1.0], [0.0, -1.0, -1.0, -1.0], [-1.0, -1.0, 1.0, 0.0], [1.0, -1.0, 0.0, -1.0]])
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_cancelling_pivot_triggers_reorder(ldltcheck, kernel):
     """A node whose diagonal is non-zero but whose pivot cancels exactly in the first order: the solver
-    re-orders with that node delayed and still factorizes the (regular) matrix."""
-    A = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]])   # pivot 2 is 1 - 1 = 0 after node 1
-    rng = np.random.default_rng(0)
-    b = np.array([1.0, 2.0, 3.0])
-    status, neg, x = factor(ldltcheck, *triplets(A, rng, duplicates=False), 3, b, kernel=kernel)
-    assert status == "ok"
-    assert neg == int(np.sum(np.linalg.eigvalsh(A) < 0))
-    assert A @ x == pytest.approx(b)
+    re-orders with that node delayed (a second order) and still factorizes the (regular) matrix."""
+    A = CANCELLING
+    b = np.array([1.0, 2.0, 3.0, 4.0])
+    words = run_ldltcheck(ldltcheck, *triplets(A, np.random.default_rng(0), duplicates=False), 4, b, kernel=kernel)
+    assert words[0] == "ok" and int(words[5]) == 2
+    assert int(words[1]) == int(np.sum(np.linalg.eigvalsh(A) < 0))
+    assert A @ solution(words) == pytest.approx(b)
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_values_after_a_reorder_keep_the_new_order(ldltcheck, kernel):
+    """One pattern, values changing as between Ipopt's iterations: the cancelling matrix makes the
+    second factorization re-order, the one after it factorizes in that order (no further order), and
+    every solution and inertia is the matrix's own."""
+    rows, cols, _ = triplets(CANCELLING, np.random.default_rng(0), duplicates=False)
+    rng = np.random.default_rng(3)
+    shifted = [CANCELLING + np.diag(np.where(np.diag(CANCELLING) != 0, rng.uniform(0.2, 0.4, 4), 0.0)) for _ in range(2)]
+    matrices = [shifted[0], CANCELLING, shifted[1]]
+    b = np.array([1.0, 2.0, 3.0, 4.0])
+    results = run_sequence(ldltcheck, [(rows, cols, A[rows, cols], 4, b) for A in matrices], kernel=kernel)
+    assert [words[0] for words in results] == ["ok"] * 3
+    assert [int(words[5]) for words in results] == [1, 2, 2]
+    for A, words in zip(matrices, results):
+        assert int(words[1]) == int(np.sum(np.linalg.eigvalsh(A) < 0))
+        assert A @ solution(words) == pytest.approx(b)
+
+
+def test_a_new_pattern_is_ordered_for_itself(ldltcheck):
+    """The same object given a second pattern of the same size orders that pattern afresh: its factor
+    has the entries it has when it comes first, and solves its own system."""
+    first, second = (kkt(np.random.default_rng(seed), 60, 30, density=0.08) for seed in (21, 22))
+    rng = np.random.default_rng(5)
+    b = rng.normal(size=len(first))
+    after, = run_sequence(ldltcheck, [(*triplets(first, rng), len(first), b), (*triplets(second, rng), len(second), b)])[1:]
+    alone = run_ldltcheck(ldltcheck, *triplets(second, rng), len(second), b)
+    assert after[0] == alone[0] == "ok"
+    assert int(after[2]) == int(alone[2])
+    assert np.linalg.norm(second @ solution(after) - b) <= 1e-8 * np.linalg.norm(b)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -187,7 +240,7 @@ def test_wide_supernodes_match_numpy(ldltcheck, ordering):
     words = run_ldltcheck(ldltcheck, *triplets(A, rng), len(A), b, ordering, "supernodal")
     assert words[0] == "ok"
     negatives, supernodes, widest = int(words[1]), int(words[3]), int(words[4])
-    x = np.array([float(w) for w in words[5:]])
+    x = solution(words)
     assert widest >= 70 and 0 < supernodes <= 10
     assert negatives == int(np.sum(np.linalg.eigvalsh(A) < 0))
     assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
@@ -200,7 +253,7 @@ def test_automatic_kernel_is_supernodal_on_dense_blocks(ldltcheck):
     b = rng.normal(size=len(A))
     words = run_ldltcheck(ldltcheck, *triplets(A, rng, duplicates=False), len(A), b)
     assert words[0] == "ok" and int(words[3]) > 0
-    x = np.array([float(w) for w in words[5:]])
+    x = solution(words)
     assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
 
 
