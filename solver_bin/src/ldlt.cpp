@@ -367,20 +367,9 @@ std::vector<int> SparseLDLT::postordered(const std::vector<int>& perm, const std
   return order;
 }
 
-// The kernel of the order (for the supernodal one the order is postordered; the simplicial one
-// keeps it as it is, rounding and all), then the upper triangle of P A P^T with the slot of every
-// pattern entry, the elimination tree, the column counts of L and the supernodes.
-void SparseLDLT::symbolic() {
-  ++orders_;
-  kernel_ = kernel_asked_;
-  if (kernel_ != Kernel::simplicial) {
-    std::vector<int> parent, lnz;
-    elimination_tree(perm_, parent, lnz);
-    double flops = 0.0;
-    for (int c : lnz) flops += static_cast<double>(c) * c;
-    if (kernel_ == Kernel::automatic) kernel_ = flops >= kSupernodalFlops ? Kernel::supernodal : Kernel::simplicial;
-    if (kernel_ == Kernel::supernodal) perm_ = postordered(perm_, parent);
-  }
+// The upper triangle of P A P^T (cp_, ci_) with the slot of every pattern entry, and SuiteSparse
+// LDL's symbolic phase on it: the elimination tree, the column counts and pointers of L.
+void SparseLDLT::permuted_pattern() {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
   std::vector<int> iperm(n);
@@ -392,6 +381,7 @@ void SparseLDLT::symbolic() {
   for (int k = 0; k < nz; ++k) order[next[std::max(iperm[row_[k]], iperm[col_[k]])]++] = k;
   std::vector<int> mark(n, -1), where(n, 0);
   std::vector<int> cp(n + 1, 0), ci;
+  ci.reserve(nz);
   slot_.assign(nz, 0);
   for (int j = 0; j < n; ++j) {
     for (int q = count[j]; q < count[j + 1]; ++q) {
@@ -415,6 +405,26 @@ void SparseLDLT::symbolic() {
   pattern_.assign(n, 0);
   lp_.assign(n + 1, 0);
   ldl_symbolic(n, cp_.data(), ci_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(), nullptr, nullptr);
+}
+
+// The kernel of the order (for the supernodal one the order is postordered; the simplicial one
+// keeps it as it is, rounding and all), then the upper triangle of P A P^T, the elimination tree,
+// the column counts of L and the supernodes. The counts of the order as chosen decide the kernel,
+// so the simplicial kernel's order is laid out once.
+void SparseLDLT::symbolic() {
+  ++orders_;
+  const int n = n_;
+  kernel_ = kernel_asked_;
+  permuted_pattern();
+  if (kernel_ == Kernel::automatic) {
+    double flops = 0.0;
+    for (int c : lnz_) flops += static_cast<double>(c) * c;
+    kernel_ = flops >= kSupernodalFlops ? Kernel::supernodal : Kernel::simplicial;
+  }
+  if (kernel_ == Kernel::supernodal) {
+    perm_ = postordered(perm_, parent_);
+    permuted_pattern();
+  }
   factor_flops_ = 0.0;
   for (int c : lnz_) factor_flops_ += static_cast<double>(c) * c + 2.0 * c;
   if (kernel_ == Kernel::supernodal) {

@@ -80,6 +80,7 @@ class SparseLDLT {
                                int& unmatched) const;
   long elimination_tree(const std::vector<int>& perm, std::vector<int>& parent, std::vector<int>& lnz) const;
   std::vector<int> postordered(const std::vector<int>& perm, const std::vector<int>& parent) const;
+  void permuted_pattern();
   void symbolic();
   Status numeric(const double* val, int& bad_node);
   void equilibrate();
