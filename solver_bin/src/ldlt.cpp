@@ -449,16 +449,22 @@ void SparseLDLT::equilibrate() {
   std::vector<double> rmax(n);
   for (int pass = 0; pass < kRuizPasses; ++pass) {
     std::fill(rmax.begin(), rmax.end(), 0.0);
-    for (int j = 0; j < n; ++j)
+    // column j holds rows i <= j: its own maximum stays in a register, not a chain of stores to rmax[j]
+    for (int j = 0; j < n; ++j) {
+      double column = 0.0;
       for (int p = cp_[j]; p < cp_[j + 1]; ++p) {
-        double v = std::fabs(cx_[p]);
-        int i = ci_[p];
+        const double v = std::fabs(cx_[p]);
+        const int i = ci_[p];
         rmax[i] = std::max(rmax[i], v);
-        rmax[j] = std::max(rmax[j], v);
+        column = std::max(column, v);
       }
+      rmax[j] = std::max(rmax[j], column);
+    }
     for (int i = 0; i < n; ++i) rmax[i] = rmax[i] > 0.0 ? 1.0 / std::sqrt(rmax[i]) : 1.0;
-    for (int j = 0; j < n; ++j)
-      for (int p = cp_[j]; p < cp_[j + 1]; ++p) cx_[p] *= rmax[ci_[p]] * rmax[j];
+    for (int j = 0; j < n; ++j) {
+      const double column = rmax[j];
+      for (int p = cp_[j]; p < cp_[j + 1]; ++p) cx_[p] *= rmax[ci_[p]] * column;
+    }
     for (int i = 0; i < n; ++i) scale_[i] *= rmax[i];
   }
 }
