@@ -67,6 +67,22 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
       }
     adj_p_[j + 1] = static_cast<int>(adj_i_.size());
   }
+  // the first entry of every (row, col) pair: an entry listed again only adds to its slot
+  std::vector<int> by_row(n + 1, 0), entries(nz), seen(n, -1), first_of(n);
+  for (int k = 0; k < nz; ++k) ++by_row[row_[k] + 1];
+  for (int j = 0; j < n; ++j) by_row[j + 1] += by_row[j];
+  std::copy(by_row.begin(), by_row.end() - 1, fill.begin());
+  for (int k = 0; k < nz; ++k) entries[fill[row_[k]]++] = k;
+  first_.resize(nz);
+  for (int r = 0; r < n; ++r)
+    for (int q = by_row[r]; q < by_row[r + 1]; ++q) {
+      const int k = entries[q], c = col_[k];
+      if (seen[c] != r) {
+        seen[c] = r;
+        first_of[c] = k;
+      }
+      first_[k] = first_of[c];
+    }
   perm_.clear();
   amd_.clear();
   zero_diag_.assign(n, 0);
@@ -374,27 +390,21 @@ void SparseLDLT::permuted_pattern() {
   const int nz = static_cast<int>(row_.size());
   std::vector<int> iperm(n);
   for (int k = 0; k < n; ++k) iperm[perm_[k]] = k;
-  std::vector<int> count(n + 1, 0), order(nz);
-  for (int k = 0; k < nz; ++k) ++count[std::max(iperm[row_[k]], iperm[col_[k]]) + 1];
-  for (int j = 0; j < n; ++j) count[j + 1] += count[j];
-  std::vector<int> next(count.begin(), count.end() - 1);
-  for (int k = 0; k < nz; ++k) order[next[std::max(iperm[row_[k]], iperm[col_[k]])]++] = k;
-  std::vector<int> mark(n, -1), where(n, 0);
-  std::vector<int> cp(n + 1, 0), ci;
-  ci.reserve(nz);
-  slot_.assign(nz, 0);
-  for (int j = 0; j < n; ++j) {
-    for (int q = count[j]; q < count[j + 1]; ++q) {
-      int k = order[q];
-      int i = std::min(iperm[row_[k]], iperm[col_[k]]);
-      if (mark[i] != j) {
-        mark[i] = j;
-        where[i] = static_cast<int>(ci.size());
-        ci.push_back(i);
-      }
-      slot_[k] = where[i];
+  // each pair's entries go to column max(i, j) in the order of their first entries
+  std::vector<int> cp(n + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    if (first_[k] == k) ++cp[std::max(iperm[row_[k]], iperm[col_[k]]) + 1];
+  for (int j = 0; j < n; ++j) cp[j + 1] += cp[j];
+  std::vector<int> next(cp.begin(), cp.end() - 1), ci(cp[n]);
+  slot_.resize(nz);
+  for (int k = 0; k < nz; ++k) {
+    if (first_[k] != k) {
+      slot_[k] = slot_[first_[k]];
+      continue;
     }
-    cp[j + 1] = static_cast<int>(ci.size());
+    const int a = iperm[row_[k]], b = iperm[col_[k]];
+    slot_[k] = next[std::max(a, b)]++;
+    ci[slot_[k]] = std::min(a, b);
   }
   cp_.swap(cp);
   ci_.swap(ci);

@@ -87,6 +87,7 @@ class SparseLDLT {
 
   int n_ = 0;
   std::vector<int> row_, col_;            // the pattern, lower triangle (row >= col)
+  std::vector<int> first_;                // the first entry of the same (row, col) as entry k
   std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
   std::vector<int> perm_;                 // new index k holds old node perm_[k]
   std::vector<int> amd_;                  // AMD's order of the pattern, before the zero-diagonal pairing
