@@ -67,7 +67,24 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
       }
     adj_p_[j + 1] = static_cast<int>(adj_i_.size());
   }
+  // the first entry of every (row, col) pair: an entry listed again only adds to its slot
+  std::vector<int> by_row(n + 1, 0), entries(nz), seen(n, -1), first_of(n);
+  for (int k = 0; k < nz; ++k) ++by_row[row_[k] + 1];
+  for (int j = 0; j < n; ++j) by_row[j + 1] += by_row[j];
+  std::copy(by_row.begin(), by_row.end() - 1, fill.begin());
+  for (int k = 0; k < nz; ++k) entries[fill[row_[k]]++] = k;
+  first_.resize(nz);
+  for (int r = 0; r < n; ++r)
+    for (int q = by_row[r]; q < by_row[r + 1]; ++q) {
+      const int k = entries[q], c = col_[k];
+      if (seen[c] != r) {
+        seen[c] = r;
+        first_of[c] = k;
+      }
+      first_[k] = first_of[c];
+    }
   perm_.clear();
+  amd_.clear();
   zero_diag_.assign(n, 0);
   reorders_ = 0;
   unmatched_ = 0;
@@ -79,13 +96,19 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
 // Each eliminated prefix then has a perfect matching (partners in pairs, the others on their
 // diagonals), so no pivot vanishes structurally; a 1x1 order cannot give every matrix that,
 // and a node left without a partner goes last (Ipopt then regularizes and factorizes again).
-std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) const {
+// AMD itself sees only the pattern, so its order is computed once per pattern and every re-order
+// adjusts that same order.
+std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) {
   const int n = n_;
-  std::vector<int> amd(n), perm;
-  double control[AMD_CONTROL], info[AMD_INFO];
-  amd_defaults(control);
-  if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd.data(), control, info) < AMD_OK)
-    for (int i = 0; i < n; ++i) amd[i] = i;
+  if (static_cast<int>(amd_.size()) != n) {
+    amd_.resize(n);
+    double control[AMD_CONTROL], info[AMD_INFO];
+    amd_defaults(control);
+    if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd_.data(), control, info) < AMD_OK)
+      for (int i = 0; i < n; ++i) amd_[i] = i;
+  }
+  const std::vector<int>& amd = amd_;
+  std::vector<int> perm;
   std::vector<char> emitted(n, 0), waiting(n, 0), claimed(n, 0);
   std::vector<std::vector<int>> waiters(n);
   auto free_partner = [&](int v) {
@@ -360,44 +383,28 @@ std::vector<int> SparseLDLT::postordered(const std::vector<int>& perm, const std
   return order;
 }
 
-// The kernel of the order (for the supernodal one the order is postordered; the simplicial one
-// keeps it as it is, rounding and all), then the upper triangle of P A P^T with the slot of every
-// pattern entry, the elimination tree, the column counts of L and the supernodes.
-void SparseLDLT::symbolic() {
-  ++orders_;
-  kernel_ = kernel_asked_;
-  if (kernel_ != Kernel::simplicial) {
-    std::vector<int> parent, lnz;
-    elimination_tree(perm_, parent, lnz);
-    double flops = 0.0;
-    for (int c : lnz) flops += static_cast<double>(c) * c;
-    if (kernel_ == Kernel::automatic) kernel_ = flops >= kSupernodalFlops ? Kernel::supernodal : Kernel::simplicial;
-    if (kernel_ == Kernel::supernodal) perm_ = postordered(perm_, parent);
-  }
+// The upper triangle of P A P^T (cp_, ci_) with the slot of every pattern entry, and SuiteSparse
+// LDL's symbolic phase on it: the elimination tree, the column counts and pointers of L.
+void SparseLDLT::permuted_pattern() {
   const int n = n_;
   const int nz = static_cast<int>(row_.size());
   std::vector<int> iperm(n);
   for (int k = 0; k < n; ++k) iperm[perm_[k]] = k;
-  std::vector<int> count(n + 1, 0), order(nz);
-  for (int k = 0; k < nz; ++k) ++count[std::max(iperm[row_[k]], iperm[col_[k]]) + 1];
-  for (int j = 0; j < n; ++j) count[j + 1] += count[j];
-  std::vector<int> next(count.begin(), count.end() - 1);
-  for (int k = 0; k < nz; ++k) order[next[std::max(iperm[row_[k]], iperm[col_[k]])]++] = k;
-  std::vector<int> mark(n, -1), where(n, 0);
-  std::vector<int> cp(n + 1, 0), ci;
-  slot_.assign(nz, 0);
-  for (int j = 0; j < n; ++j) {
-    for (int q = count[j]; q < count[j + 1]; ++q) {
-      int k = order[q];
-      int i = std::min(iperm[row_[k]], iperm[col_[k]]);
-      if (mark[i] != j) {
-        mark[i] = j;
-        where[i] = static_cast<int>(ci.size());
-        ci.push_back(i);
-      }
-      slot_[k] = where[i];
+  // each pair's entries go to column max(i, j) in the order of their first entries
+  std::vector<int> cp(n + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    if (first_[k] == k) ++cp[std::max(iperm[row_[k]], iperm[col_[k]]) + 1];
+  for (int j = 0; j < n; ++j) cp[j + 1] += cp[j];
+  std::vector<int> next(cp.begin(), cp.end() - 1), ci(cp[n]);
+  slot_.resize(nz);
+  for (int k = 0; k < nz; ++k) {
+    if (first_[k] != k) {
+      slot_[k] = slot_[first_[k]];
+      continue;
     }
-    cp[j + 1] = static_cast<int>(ci.size());
+    const int a = iperm[row_[k]], b = iperm[col_[k]];
+    slot_[k] = next[std::max(a, b)]++;
+    ci[slot_[k]] = std::min(a, b);
   }
   cp_.swap(cp);
   ci_.swap(ci);
@@ -408,6 +415,26 @@ void SparseLDLT::symbolic() {
   pattern_.assign(n, 0);
   lp_.assign(n + 1, 0);
   ldl_symbolic(n, cp_.data(), ci_.data(), lp_.data(), parent_.data(), lnz_.data(), flag_.data(), nullptr, nullptr);
+}
+
+// The kernel of the order (for the supernodal one the order is postordered; the simplicial one
+// keeps it as it is, rounding and all), then the upper triangle of P A P^T, the elimination tree,
+// the column counts of L and the supernodes. The counts of the order as chosen decide the kernel,
+// so the simplicial kernel's order is laid out once.
+void SparseLDLT::symbolic() {
+  ++orders_;
+  const int n = n_;
+  kernel_ = kernel_asked_;
+  permuted_pattern();
+  if (kernel_ == Kernel::automatic) {
+    double flops = 0.0;
+    for (int c : lnz_) flops += static_cast<double>(c) * c;
+    kernel_ = flops >= kSupernodalFlops ? Kernel::supernodal : Kernel::simplicial;
+  }
+  if (kernel_ == Kernel::supernodal) {
+    perm_ = postordered(perm_, parent_);
+    permuted_pattern();
+  }
   factor_flops_ = 0.0;
   for (int c : lnz_) factor_flops_ += static_cast<double>(c) * c + 2.0 * c;
   if (kernel_ == Kernel::supernodal) {
@@ -432,16 +459,22 @@ void SparseLDLT::equilibrate() {
   std::vector<double> rmax(n);
   for (int pass = 0; pass < kRuizPasses; ++pass) {
     std::fill(rmax.begin(), rmax.end(), 0.0);
-    for (int j = 0; j < n; ++j)
+    // column j holds rows i <= j: its own maximum stays in a register, not a chain of stores to rmax[j]
+    for (int j = 0; j < n; ++j) {
+      double column = 0.0;
       for (int p = cp_[j]; p < cp_[j + 1]; ++p) {
-        double v = std::fabs(cx_[p]);
-        int i = ci_[p];
+        const double v = std::fabs(cx_[p]);
+        const int i = ci_[p];
         rmax[i] = std::max(rmax[i], v);
-        rmax[j] = std::max(rmax[j], v);
+        column = std::max(column, v);
       }
+      rmax[j] = std::max(rmax[j], column);
+    }
     for (int i = 0; i < n; ++i) rmax[i] = rmax[i] > 0.0 ? 1.0 / std::sqrt(rmax[i]) : 1.0;
-    for (int j = 0; j < n; ++j)
-      for (int p = cp_[j]; p < cp_[j + 1]; ++p) cx_[p] *= rmax[ci_[p]] * rmax[j];
+    for (int j = 0; j < n; ++j) {
+      const double column = rmax[j];
+      for (int p = cp_[j]; p < cp_[j + 1]; ++p) cx_[p] *= rmax[ci_[p]] * column;
+    }
     for (int i = 0; i < n; ++i) scale_[i] *= rmax[i];
   }
 }
