@@ -134,7 +134,7 @@ void SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
       }
     entry_start_.push_back(static_cast<int>(entry_.size()));
   }
-  values_.assign(value_start_.back(), 0.0);
+  values_.reset(new double[value_start_.back()]);   // each panel is zeroed when it is assembled
   d_.assign(n, 0.0);
   head_.assign(ns, -1);
   next_.assign(ns, -1);
@@ -153,7 +153,7 @@ int SupernodalLDLT::widest() const {
 void SupernodalLDLT::update(int d, int s, double* panel, int rows_s) {
   const int rows_d = row_start_[d + 1] - row_start_[d], width_d = first_[d + 1] - first_[d];
   const int* row = row_index_.data() + row_start_[d];
-  const double* l = values_.data() + value_start_[d];
+  const double* l = values_.get() + value_start_[d];
   const double* dd = d_.data() + first_[d];
   const int p = cursor_[d], last_s = first_[s + 1] - 1;
   int q = p;
@@ -254,7 +254,7 @@ int SupernodalLDLT::factor(const std::vector<double>& cx) {
   for (int s = 0; s < ns; ++s) {
     const int width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
     for (int k = 0; k < rows; ++k) map_[row_index_[row_start_[s] + k]] = k;
-    double* panel = values_.data() + value_start_[s];
+    double* panel = values_.get() + value_start_[s];
     std::fill(panel, panel + static_cast<long>(rows) * width, 0.0);
     for (int k = entry_start_[s]; k < entry_start_[s + 1]; ++k) panel[entry_offset_[k]] += cx[entry_[k]];
     for (int d = head_[s], after; d >= 0; d = after) {
@@ -283,7 +283,7 @@ void SupernodalLDLT::solve(double* x) const {
   for (int s = 0; s < ns; ++s) {
     const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
     const int* row = row_index_.data() + row_start_[s];
-    const double* panel = values_.data() + value_start_[s];
+    const double* panel = values_.get() + value_start_[s];
     if (width < kSolveBlas) {
       for (int j = 0; j < width; ++j) {
         const double xj = x[f + j];
@@ -304,7 +304,7 @@ void SupernodalLDLT::solve(double* x) const {
   for (int s = ns - 1; s >= 0; --s) {
     const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
     const int* row = row_index_.data() + row_start_[s];
-    const double* panel = values_.data() + value_start_[s];
+    const double* panel = values_.get() + value_start_[s];
     if (width < kSolveBlas) {
       for (int j = width - 1; j >= 0; --j) {
         const double* col = panel + static_cast<long>(j) * rows;

@@ -20,6 +20,7 @@
 // (positive definite), and the libraries that factorize indefinite matrices pivot (MUMPS) or
 // are not packaged (see the README).
 #pragma once
+#include <memory>
 #include <vector>
 
 namespace nlsolve {
@@ -38,7 +39,7 @@ class SupernodalLDLT {
   int factor(const std::vector<double>& cx);
   // The pivots D of the last factorization.
   const std::vector<double>& pivots() const { return d_; }
-  // Solves L D L^T x = b in place (in the analysed order).
+  // Solves L D L^T x = b in place (in the analysed order), after a factor() that returned n.
   void solve(double* x) const;
   // Supernodes of the current analysis, and the columns of the widest.
   int supernodes() const { return static_cast<int>(first_.size()) - 1; }
@@ -57,7 +58,7 @@ class SupernodalLDLT {
   std::vector<int> entry_start_;   // entries of A in the columns of s: entry_[entry_start_[s] ..
   std::vector<int> entry_;         //   entry_start_[s+1]) index cx, entry_offset_ gives their
   std::vector<int> entry_offset_;  //   place in the panel
-  std::vector<double> values_;     // the panels: L below the diagonal, D on it
+  std::unique_ptr<double[]> values_;  // the panels: L below the diagonal, D on it (untouched until factor())
   std::vector<double> d_;          // pivots, by column
   // scratch of factor()
   std::vector<int> map_, head_, next_, cursor_, relative_;
