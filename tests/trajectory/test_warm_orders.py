@@ -1,10 +1,9 @@
 """Warm rounds of the bundled driver: ldlt's order lets Ipopt factorize about once per trial.
 
-With METIS's orders in every warm round, each trial without a Hessian regularization came out
-singular (2.4 factorizations per iteration in the second round of the ring of 20); with AMD's
-alone, the ring of 20's second round paired every constraint row of its first matrix for good
-(816,194 entries in L where METIS's order has 82,237, and 8 s where the whole case takes 1 s).
-The bundled profile's ``auto`` keeps whichever fills L less.
+An order that leaves the zero pivots of the trials without a Hessian regularization doubles the
+factorizations per iteration (METIS's on every warm round), and one that pairs every constraint
+row of a warm start's first matrix for good fills L many times over (AMD's below 20,000 rows);
+the bundled profile's ``auto`` avoids both on the ring of 20.
 """
 from modelgen.scenarios import generators
 from modelgen.trajectory import SolveOptions, solve_scenario
