@@ -6,7 +6,7 @@ CXX      ?= g++
 OPT      ?= -O3
 CXXFLAGS ?= $(OPT) -g -std=c++17 -Wall -Wextra -Wno-unused-parameter
 IPOPT_INC ?= /usr/include/coin
-LDLIBS   ?= -lipopt -lamd -lldl -lmetis -lblas -ldl
+LDLIBS   ?= -lipopt -lamd -lcxsparse -lldl -lmetis -lblas -ldl
 
 CORE = src/nl_reader.cpp src/expr.cpp
 DRV  = src/kkt_dump.cpp src/factor_stats.cpp src/ssids_api.cpp src/spral_abi.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
@@ -24,12 +24,12 @@ bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 
 bin/ldltcheck: build/ldlt.o build/supernodal.o build/ldltcheck.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lldl -lmetis -lblas
+	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lcxsparse -lldl -lmetis -lblas
 
 # factorizes KKT dumps offline with ldlt, MUMPS, SPRAL or PARDISO (the last two opened at run time)
 bin/kktfactor: build/ldlt.o build/supernodal.o build/kkt_dump.o build/ssids_api.o build/kktfactor.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -ldmumps_seq -lamd -lldl -lmetis -lblas -ldl
+	$(CXX) $(CXXFLAGS) -o $@ $^ -ldmumps_seq -lamd -lcxsparse -lldl -lmetis -lblas -ldl
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

@@ -2,11 +2,18 @@
 #include "ldlt.hpp"
 #include "stopwatch.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <memory>
+#include <new>
 
 #include <metis.h>
 #include <suitesparse/amd.h>
+#include <suitesparse/cs.h>
 extern "C" {
 #include <suitesparse/ldl.h>
 }
@@ -27,6 +34,18 @@ constexpr int kLargeRows = 20000;
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
 // the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel saves.
 constexpr double kSupernodalFlops = 1e7;
+
+// The memory L may take, in bytes: half of what the process may use (the physical memory, or
+// its address-space limit when that is lower).  An order whose L would take more is not
+// factorized: the matrix is reported singular, so that Ipopt regularizes it, and the next
+// matrix is ordered afresh.
+double factor_memory_budget() {
+  double bytes = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGESIZE));
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY)
+    bytes = std::min(bytes, static_cast<double>(limit.rlim_cur));
+  return bytes / 2.0;
+}
 }  // namespace
 
 bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
@@ -304,9 +323,12 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 
 // The first order of a pattern comes from the ordering asked for (from both, for automatic,
 // keeping the one with fewer entries in L); a re-order stays with the kind of the first.  A
-// METIS re-order that would leave more zero-diagonal nodes without a partner is refused (false,
-// the order is kept): the matrix is then singular whatever the order, and each such node, placed
-// last, fills L.
+// METIS re-order that would leave more zero-diagonal nodes without a partner is refused (the
+// order is kept): the matrix is then singular whatever the order, and each such node, placed
+// last, fills L.  An order whose L would not fit (factor_memory_budget) is refused too: a
+// re-order refused by its count of L keeps the previous order; a first order, or one refused
+// by the supernodal panels (counted after the symbolic phase), leaves the pattern without one
+// (perm_ empty), to be ordered afresh at the next factorization.
 bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   const Stopwatch watch(order_seconds_);
   std::vector<int> previous;
@@ -322,34 +344,59 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
     }
     unmatched_ = unmatched;
   }
+  long entries = 0;
   if (perm_.empty()) {
     perm_ = amd_order(zero_diag);
     chosen_ = Ordering::amd;
-  } else if (!reorder && ordering_ == Ordering::automatic) {
-    std::vector<int> amd = amd_order(zero_diag), parent, lnz;
-    if (elimination_tree(amd, parent, lnz) < elimination_tree(perm_, parent, lnz)) {
-      perm_.swap(amd);
-      chosen_ = Ordering::amd;
+    entries = factor_entries_of(perm_);
+  } else {
+    entries = factor_entries_of(perm_);
+    if (!reorder && ordering_ == Ordering::automatic) {
+      std::vector<int> amd = amd_order(zero_diag);
+      const long amd_entries = factor_entries_of(amd);
+      if (amd_entries < entries) {
+        perm_.swap(amd);
+        chosen_ = Ordering::amd;
+        entries = amd_entries;
+      }
     }
+  }
+  // L's column pointers are ints, and its values at least a double per entry
+  if (entries > INT_MAX || static_cast<double>(entries) * sizeof(double) > factor_memory_budget()) {
+    perm_.swap(previous);
+    return false;
   }
   if (chosen_ == Ordering::amd) unmatched_ = 0;   // not counted for AMD orders
   zero_diag_ = zero_diag;
-  symbolic();
+  if (!symbolic()) {
+    perm_.clear();
+    return false;
+  }
   return true;
 }
 
-// Elimination tree of P A P^T (P from perm) and the entries of each column of L below the
-// diagonal: SuiteSparse LDL's symbolic phase on the adjacency of A + A^T; returns their total.
-long SparseLDLT::elimination_tree(const std::vector<int>& perm, std::vector<int>& parent,
-                                  std::vector<int>& lnz) const {
+// Entries of L below the diagonal for the order perm, counted without forming L: CXSparse's column
+// counts (Gilbert, Ng and Peyton; time about linear in the entries of A) of the upper triangle of
+// P A P^T.  LDL's symbolic phase takes time linear in the entries of L, which a warm start's
+// first matrix, ordered with a zero on every constraint row, can make minutes.  LONG_MAX when
+// CXSparse runs out of memory.
+long SparseLDLT::factor_entries_of(const std::vector<int>& perm) const {
   const int n = n_;
-  std::vector<int> p(perm), pinv(n), lp(n + 1), flag(n);
+  std::vector<int> pinv(n);
   for (int k = 0; k < n; ++k) pinv[perm[k]] = k;
-  parent.assign(n, -1);
-  lnz.assign(n, 0);
-  ldl_symbolic(n, const_cast<int*>(adj_p_.data()), const_cast<int*>(adj_i_.data()), lp.data(), parent.data(),
-               lnz.data(), flag.data(), p.data(), pinv.data());
-  return lp[n];
+  cs_di a{adj_p_[n], n, n, const_cast<int*>(adj_p_.data()), const_cast<int*>(adj_i_.data()), nullptr, -1};
+  const std::unique_ptr<cs_di, decltype(&cs_di_spfree)> upper(cs_di_symperm(&a, pinv.data(), 0), cs_di_spfree);
+  if (!upper) return LONG_MAX;
+  const std::unique_ptr<int, decltype(&cs_di_free)> parent(cs_di_etree(upper.get(), 0), cs_di_free);
+  if (!parent) return LONG_MAX;
+  const std::unique_ptr<int, decltype(&cs_di_free)> post(cs_di_post(parent.get(), n), cs_di_free);
+  if (!post) return LONG_MAX;
+  const std::unique_ptr<int, decltype(&cs_di_free)> counts(cs_di_counts(upper.get(), parent.get(), post.get(), 0),
+                                                          cs_di_free);
+  if (!counts) return LONG_MAX;
+  long entries = -static_cast<long>(n);   // the counts include the diagonal
+  for (int j = 0; j < n; ++j) entries += counts.get()[j];
+  return entries;
 }
 
 // The same elimination with every subtree's columns contiguous: a postorder of the elimination
@@ -420,8 +467,9 @@ void SparseLDLT::permuted_pattern() {
 // The kernel of the order (for the supernodal one the order is postordered; the simplicial one
 // keeps it as it is, rounding and all), then the upper triangle of P A P^T, the elimination tree,
 // the column counts of L and the supernodes. The counts of the order as chosen decide the kernel,
-// so the simplicial kernel's order is laid out once.
-void SparseLDLT::symbolic() {
+// so the simplicial kernel's order is laid out once.  False when the supernodal panels would not
+// fit in factor_memory_budget() (nothing is allocated for them then).
+bool SparseLDLT::symbolic() {
   ++orders_;
   const int n = n_;
   kernel_ = kernel_asked_;
@@ -438,7 +486,7 @@ void SparseLDLT::symbolic() {
   factor_flops_ = 0.0;
   for (int c : lnz_) factor_flops_ += static_cast<double>(c) * c + 2.0 * c;
   if (kernel_ == Kernel::supernodal) {
-    supernodal_.analyse(n, cp_, ci_, parent_, lnz_);
+    if (!supernodal_.analyse(n, cp_, ci_, parent_, lnz_, factor_memory_budget())) return false;
     li_.clear();
     lx_.clear();
   } else {
@@ -449,6 +497,7 @@ void SparseLDLT::symbolic() {
     work_.assign(n, 0.0);
   }
   solve_work_.assign(n, 0.0);
+  return true;
 }
 
 // Symmetric Ruiz equilibration of P A P^T in place: scale_ holds S with every row of S A S
@@ -528,7 +577,10 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
   if (perm_.empty() || halved || (unmatched_ > 0 && count < zero_count_)) {
     perm_.clear();
     zero_count_ = count;
-    choose_order(zero);
+    if (!choose_order(zero)) {   // L would not fit in memory
+      negatives_ = rank_ = 0;
+      return Status::singular;
+    }
   }
   int bad = -1;
   Status st = numeric(val, bad);

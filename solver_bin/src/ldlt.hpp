@@ -21,6 +21,8 @@
 //     coupled vehicles do;
 //   - the inertia is the sign count of D (Sylvester's law of inertia);
 //   - the matrix is equilibrated first (one pass of symmetric Ruiz scaling);
+//   - an order whose L would take more than half of the memory the process may use is not
+//     factorized: the matrix is reported singular, and the next one is ordered afresh;
 //   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
 //     matrix and asks again.  When the pivot belongs to a node that had a non-zero diagonal
 //     when the order was chosen, the order is first recomputed with that node treated as a
@@ -78,10 +80,10 @@ class SparseLDLT {
   std::vector<int> amd_order(const std::vector<char>& zero_diag);
   std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
                                int& unmatched) const;
-  long elimination_tree(const std::vector<int>& perm, std::vector<int>& parent, std::vector<int>& lnz) const;
+  long factor_entries_of(const std::vector<int>& perm) const;
   std::vector<int> postordered(const std::vector<int>& perm, const std::vector<int>& parent) const;
   void permuted_pattern();
-  void symbolic();
+  bool symbolic();
   Status numeric(const double* val, int& bad_node);
   void equilibrate();
 

@@ -29,8 +29,8 @@ bool worth_merging(long width, long zeros, long entries) {
 }
 }  // namespace
 
-void SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vector<int>& ci,
-                             const std::vector<int>& parent, const std::vector<int>& lnz) {
+bool SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vector<int>& ci,
+                             const std::vector<int>& parent, const std::vector<int>& lnz, double max_bytes) {
   n_ = n;
   // Fundamental supernodes: column j continues the supernode of j-1 when j is the parent of j-1
   // and has one entry fewer (then column j-1's pattern is j's with j added).
@@ -118,6 +118,10 @@ void SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
   for (int s = 0; s < ns; ++s)
     value_start_.push_back(value_start_[s] + static_cast<long>(row_start_[s + 1] - row_start_[s]) *
                                                  (first_[s + 1] - first_[s]));
+  if (static_cast<double>(value_start_.back()) * sizeof(double) > max_bytes) {
+    values_.reset();
+    return false;
+  }
   map_.assign(n, 0);
   entry_.clear();
   entry_.reserve(cp[n]);
@@ -139,6 +143,7 @@ void SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
   head_.assign(ns, -1);
   next_.assign(ns, -1);
   cursor_.assign(ns, 0);
+  return true;
 }
 
 int SupernodalLDLT::widest() const {

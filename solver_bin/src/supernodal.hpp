@@ -31,9 +31,10 @@ class SupernodalLDLT {
   // rows i <= j, the diagonal included), with the elimination tree (parent, -1 for a root) and
   // the entries of each column of L below the diagonal (lnz), as SuiteSparse LDL's symbolic
   // phase computes them.  The order should be a postorder of the tree, so that the supernodes'
-  // columns are contiguous.
-  void analyse(int n, const std::vector<int>& cp, const std::vector<int>& ci, const std::vector<int>& parent,
-               const std::vector<int>& lnz);
+  // columns are contiguous.  Returns false, without allocating the panels, when they would take
+  // more than max_bytes.
+  bool analyse(int n, const std::vector<int>& cp, const std::vector<int>& ci, const std::vector<int>& parent,
+               const std::vector<int>& lnz, double max_bytes);
   // Factorizes the matrix with values cx (in the layout of ci); returns the first column whose
   // pivot is zero or not finite, or n when every pivot is usable.
   int factor(const std::vector<double>& cx);

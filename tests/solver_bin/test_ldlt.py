@@ -3,6 +3,7 @@ KKT-shaped matrices (solution, inertia, singularity, the zero-diagonal order), a
 ``linear_solver=ldlt`` on the classic problems."""
 from __future__ import annotations
 
+import resource
 import subprocess
 
 import numpy as np
@@ -269,6 +270,43 @@ def test_sparse_kkt_gets_the_simplicial_kernel(ldltcheck):
     A = np.block([[H + np.triu(H, 1).T, J.T], [J, np.zeros((m, m))]])
     words = run_ldltcheck(ldltcheck, *triplets(A, rng), len(A), np.ones(len(A)))
     assert words[0] == "ok" and int(words[3]) == 0
+
+
+def expander(rng, n, degree):
+    """A random graph's symmetric matrix, diagonally dominant: positive definite, but filled in
+    almost completely by any elimination order."""
+    rows = np.repeat(np.arange(n), degree)
+    cols = rng.integers(0, n, n * degree)
+    keep = rows != cols
+    pairs = np.unique(np.stack([np.maximum(rows[keep], cols[keep]), np.minimum(rows[keep], cols[keep])], 1), axis=0)
+    lines = [f"{n} {len(pairs) + n}"] + [f"{a} {b} 1.0" for a, b in pairs]
+    lines += [f"{i} {i} {2.0 * degree + 10}" for i in range(n)] + ["1.0"] * n
+    return lines
+
+
+def run_with_memory(exe, lines, megabytes):
+    """ldltcheck (automatic order) under an address-space limit of ``megabytes``."""
+    limit = megabytes << 20
+    return subprocess.run([str(exe), "auto"], input="\n".join(lines) + "\n", capture_output=True, text=True,
+                          timeout=300, preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit)))
+
+
+def test_a_factor_that_would_not_fit_is_reported_singular(ldltcheck):
+    """An order whose L would take more than half of the memory the process may use is not
+    factorized: the matrix is reported singular (Ipopt then regularizes it), and the same object
+    goes on to factorize the next matrix.  With memory enough, the same matrix factorizes."""
+    rng = np.random.default_rng(5)
+    big = expander(rng, 8000, 10)
+    small = ["2 3", "0 0 2.0", "1 0 1.0", "1 1 3.0", "1.0", "2.0"]
+    tight = run_with_memory(ldltcheck, big + small, 256)
+    assert tight.returncode == 0, tight.stderr
+    words = tight.stdout.split()
+    assert words[:3] == ["singular", "0", "1"]
+    assert words[3] == "ok" and np.allclose([float(w) for w in words[-2:]], [0.2, 0.6])
+    roomy = run_with_memory(ldltcheck, big, 2048)
+    assert roomy.returncode == 0, roomy.stderr
+    status, _, entries = roomy.stdout.split()[:3]
+    assert status == "ok" and int(entries) * 8 > (256 << 20) // 4   # L alone: a quarter of the tight limit
 
 
 def test_index_out_of_range_is_refused(ldltcheck):
