@@ -9,7 +9,6 @@
 #include <climits>
 #include <cmath>
 #include <memory>
-#include <new>
 
 #include <metis.h>
 #include <suitesparse/amd.h>
