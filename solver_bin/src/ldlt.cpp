@@ -9,7 +9,6 @@
 #include <climits>
 #include <cmath>
 #include <memory>
-#include <new>
 
 #include <metis.h>
 #include <suitesparse/amd.h>
@@ -322,7 +321,8 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 }
 
 // The first order of a pattern comes from the ordering asked for (from both, for automatic,
-// keeping the one with fewer entries in L); a re-order stays with the kind of the first.  A
+// keeping the one with fewer entries in L; from AMD alone, for automatic, on a large matrix with
+// zero diagonals, see ldlt.hpp); a re-order stays with the kind of the first.  A
 // METIS re-order that would leave more zero-diagonal nodes without a partner is refused (the
 // order is kept): the matrix is then singular whatever the order, and each such node, placed
 // last, fills L.  An order whose L would not fit (factor_memory_budget) is refused too: a
@@ -334,7 +334,11 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   std::vector<int> previous;
   previous.swap(perm_);
   const bool reorder = !previous.empty();
-  if (!reorder) chosen_ = ordering_ == Ordering::amd ? Ordering::amd : Ordering::metis;
+  if (!reorder) {
+    const bool lasting = n_ < kLargeRows || std::find(zero_diag.begin(), zero_diag.end(), 1) == zero_diag.end();
+    chosen_ = ordering_ == Ordering::metis || (ordering_ == Ordering::automatic && lasting) ? Ordering::metis
+                                                                                           : Ordering::amd;
+  }
   if (chosen_ == Ordering::metis) {
     int unmatched = 0;
     perm_ = metis_order(zero_diag, previous, unmatched);

@@ -9,7 +9,8 @@
 //     eliminated right after a neighbour of its own, which gives it a non-zero pivot; or
 //     METIS nested dissection of the graph in which each zero-diagonal node and its matched
 //     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
-//     two gives the fewer entries in L (the symbolic count is cheap next to a factorization);
+//     two gives the fewer entries in L (the count is cheap next to a factorization), AMD's
+//     alone for a large matrix with zero diagonals, whose order lasts until they are regularized;
 //     the order of a large matrix is chosen again when a later one has at most half the zero
 //     diagonals (Ipopt's regularized constraint rows), and a METIS order that left nodes without a partner at every
 //     fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);

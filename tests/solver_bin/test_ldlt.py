@@ -272,6 +272,42 @@ def test_sparse_kkt_gets_the_simplicial_kernel(ldltcheck):
     assert words[0] == "ok" and int(words[3]) == 0
 
 
+def grid_kkt(rng, side, constraints, regularized):
+    """A KKT system of more than 20,000 rows: a grid's diagonally dominant Hessian and constraints
+    on random neighbouring pairs, their diagonal zero or, ``regularized``, -1e-3 (Ipopt's δ_c)."""
+    n = side * side
+    grid = np.arange(n).reshape(side, side)
+    edges = np.concatenate([np.stack([grid[:, :-1].ravel(), grid[:, 1:].ravel()], 1),
+                            np.stack([grid[:-1, :].ravel(), grid[1:, :].ravel()], 1)])
+    lines = [f"{i} {i} {4.5 + rng.random()!r}" for i in range(n)] + [f"{b} {a} -1.0" for a, b in edges]
+    for k, (a, b) in enumerate(edges[rng.choice(len(edges), constraints, replace=False)]):
+        lines += [f"{n + k} {a} 1.0", f"{n + k} {b} {-1.0 - rng.random()!r}",
+                  f"{n + k} {n + k} {-1e-3 if regularized else 0.0}"]
+    return [f"{n + constraints} {len(lines)}"] + lines + ["1.0"] * (n + constraints)
+
+
+def entries_in_l(exe, lines, ordering):
+    out = subprocess.run([str(exe), ordering], input="\n".join(lines) + "\n", capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    words = out.stdout.split()
+    assert words[0] == "ok"
+    return int(words[2])
+
+
+def test_automatic_order_of_a_large_matrix_takes_metis_only_without_zero_diagonals(ldltcheck):
+    """From 20,000 rows on, a matrix with zero diagonals gets AMD's order alone, as its order lasts
+    only until Ipopt regularizes them: here METIS's would fill less.  The same pattern without zero
+    diagonals gets the better of the two."""
+    zeros = grid_kkt(np.random.default_rng(3), 120, 7000, regularized=False)
+    amd, metis = entries_in_l(ldltcheck, zeros, "amd"), entries_in_l(ldltcheck, zeros, "metis")
+    assert metis < amd
+    assert entries_in_l(ldltcheck, zeros, "auto") == amd
+    regularized = grid_kkt(np.random.default_rng(3), 120, 7000, regularized=True)
+    best = min(entries_in_l(ldltcheck, regularized, "amd"), entries_in_l(ldltcheck, regularized, "metis"))
+    assert entries_in_l(ldltcheck, regularized, "auto") == best
+
+
 def expander(rng, n, degree):
     """A random graph's symmetric matrix, diagonally dominant: positive definite, but filled in
     almost completely by any elimination order."""
