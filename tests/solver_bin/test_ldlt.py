@@ -330,15 +330,19 @@ def run_with_memory(exe, lines, megabytes):
 def test_a_factor_that_would_not_fit_is_reported_singular(ldltcheck):
     """An order whose L would take more than half of the memory the process may use is not
     factorized: the matrix is reported singular (Ipopt then regularizes it), and the same object
-    goes on to factorize the next matrix.  With memory enough, the same matrix factorizes."""
+    goes on to factorize the next matrix.  Under 128 MB the count of L refuses the order before it
+    is laid out (no order chosen); under 256 MB the count passes and the supernodal panels refuse
+    it (one order chosen).  With memory enough, the same matrix factorizes."""
     rng = np.random.default_rng(5)
     big = expander(rng, 8000, 10)
     small = ["2 3", "0 0 2.0", "1 0 1.0", "1 1 3.0", "1.0", "2.0"]
-    tight = run_with_memory(ldltcheck, big + small, 256)
-    assert tight.returncode == 0, tight.stderr
-    words = tight.stdout.split()
-    assert words[:2] == ["singular", "0"]
-    assert words[3] == "ok" and np.allclose([float(w) for w in words[-2:]], [0.2, 0.6])
+    for megabytes, orders in [(128, "0"), (256, "1")]:
+        tight = run_with_memory(ldltcheck, big + small, megabytes)
+        assert tight.returncode == 0, tight.stderr
+        words = tight.stdout.split()
+        assert words[:2] == ["singular", "0"]
+        assert words[2] == orders, (megabytes, words[:3])
+        assert words[3] == "ok" and np.allclose([float(w) for w in words[-2:]], [0.2, 0.6])
     roomy = run_with_memory(ldltcheck, big, 2048)
     assert roomy.returncode == 0, roomy.stderr
     status, _, entries = roomy.stdout.split()[:3]
