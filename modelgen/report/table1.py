@@ -35,7 +35,7 @@ PAPER_MACHINE = "AMPL + IPOPT on a 3.4 GHz quad-core desktop PC with 3 GB of RAM
 
 
 DEFAULT_FIELDS = ("status", "rounds", "refinement_passes", "refinement_note", "pairs_in_nlp", "pairs_certified",
-                  "pairs_uncertified", "iterations", "solver_time_s", "pipeline_time_s", "finishing_times",
+                  "pairs_uncertified", "iterations", "solver_time_s", "pipeline_time_s", "objective", "finishing_times",
                   "min_separation_ratio", "min_separation_ratio_poly", "solver_options", "files")
 
 
@@ -116,7 +116,8 @@ def default_rows(cases: list[dict[str, Any]]) -> list[dict[str, str]]:
             "passes": _fmt(d["refinement_passes"]), "in_nlp": _fmt(d["pairs_in_nlp"]),
             "certified": _fmt(d["pairs_certified"]), "uncertified": _fmt(d["pairs_uncertified"]),
             "solver": _fmt(d["solver_time_s"]), "pipeline": _fmt(d["pipeline_time_s"]),
-            "extra": _signed(d["extra_time_s"]), "separation": _fmt(d["min_separation_ratio"]),
+            "extra": _signed(d["extra_time_s"]), "objective": _fmt(d["objective"], 2),
+            "separation": _fmt(d["min_separation_ratio"]),
             "separation_poly": _fmt(d["min_separation_ratio_poly"]), "finishing": _times(d["finishing_times"]),
             "note": d["refinement_note"] or "", "linear_solver": linear_solver(d["solver_options"]),
         })

@@ -123,6 +123,50 @@ def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[
     return Certificates(kind != Kind.NONE, np.ascontiguousarray(y.T), kind)
 
 
+def best_duals(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
+               distance: float, time_bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, the dual ``y`` (``y_s ∈ A°``, ``|y_t| ≤ time_bound``) that best separates the four
+    corners, and its smallest corner value ``min_pq y·z_pq`` (at least 1 where it separates them).
+
+    The mixed method's ``y``: ``y_s`` best against the slice ``S``, then the best ``y_t`` for it,
+    clipped to the bound. Without a bound its value is the largest of any dual (``max_{y_s}
+    min_{x∈S} y_s·x``, the module docstring's duality), rows in conflict included, so it is at
+    least 1 exactly where the row is separated. NaN where the time windows are disjoint (``S`` is
+    empty; the time method's ``y_t`` grows without bound as the windows touch). These start the
+    pair duals of a row entering an NLP on the feasible side of its four constraints, or as near
+    to it as one dual gets.
+    """
+    _check_shape(shape)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
+    points, times_flat, offset = _flatten_trajectories(positions, times)
+    dim = len(points)
+    y = np.full((len(pairs), dim + 1), np.nan)
+    value = np.full(len(pairs), np.nan)
+    for rows in _chunks(len(pairs)):
+        relative, gap = _corners(pairs[rows], points, times_flat, offset)
+        section, exists = _simultaneous_segment(relative, gap)
+        spatial, _ = _best_spatial_dual(section, [section[:, 1] - section[:, 0]], shape, distance, np.inf)
+        offsets = _project(relative, spatial)
+        temporal = np.clip(_best_time_dual(offsets, gap)[0], -time_bound, time_bound)
+        chunk = np.vstack([spatial, temporal[None]]).T
+        y[rows] = np.where(exists[:, None], chunk, np.nan)
+        value[rows] = np.where(exists, (offsets + temporal * gap).min(axis=0), np.nan)
+    return y, value
+
+
+def corner_minimum(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray],
+                   y: np.ndarray) -> np.ndarray:
+    """``min_pq y·z_pq`` per row for duals ``y`` ``(M, dim + 1)``: at least 1 where ``y`` separates the corners."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
+    points, times_flat, offset = _flatten_trajectories(positions, times)
+    value = np.empty(len(pairs))
+    for rows in _chunks(len(pairs)):
+        relative, gap = _corners(pairs[rows], points, times_flat, offset)
+        dual = y[rows].T
+        value[rows] = (_project(relative, dual[:-1]) + gap * dual[-1]).min(axis=0)
+    return value
+
+
 def segment_clearance(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,
                       distance: float) -> np.ndarray:
     """Smallest zone gauge ``|Δr(t)| / d`` of the two straight segments over their common time window (:func:`segment_closest`)."""

@@ -13,6 +13,7 @@ import numpy as np
 
 import modelgen as mg
 from modelgen.trajectory import avoidance as av
+from modelgen.trajectory import certify
 from modelgen.trajectory.initial import initial_duals
 from modelgen.trajectory.nodes import Grid, make_grid
 from modelgen.trajectory.scenario import Discretisation, Scenario
@@ -154,8 +155,9 @@ def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
     m.minimize(cost, name="total_time")
 
 
-def initialise(prob: Problem, guesses: list[Trajectory]) -> None:
-    """Start values of every variable from the guesses, duals included (never zero duals)."""
+def initialise(prob: Problem, guesses: list[Trajectory], separating: bool = False) -> None:
+    """Start values of every variable from the guesses, duals included (never zero duals);
+    ``separating``: pair duals as :func:`pair_duals_from` says."""
     L, Tr = prob.scaling.length, prob.scaling.time
     guesses = [replace(g, eval_s=v.eval_s) for v, g in zip(prob.vehicles, guesses)]
     for veh, g in zip(prob.vehicles, guesses):
@@ -174,11 +176,20 @@ def initialise(prob: Problem, guesses: list[Trajectory]) -> None:
         if veh.R is not None:
             veh.R.init = g.eval_states()[g.axis_rows(veh.position_names)] / L
     if prob.pair_y is not None:
-        prob.pair_y.init = pair_duals_from(prob, guesses)
+        prob.pair_y.init = pair_duals_from(prob, guesses, separating)
 
 
-def pair_duals_from(prob: Problem, trajs: list[Trajectory]) -> np.ndarray:
-    """Start values of the pair duals from trajectories: a separating direction at the four corners of each row."""
+def pair_duals_from(prob: Problem, trajs: list[Trajectory], separating: bool = False) -> np.ndarray:
+    """Start values of the pair duals from trajectories: a separating direction at the four corners of each row.
+
+    The direction of the corners' mean relative vector (:func:`initial.initial_duals`), or with
+    ``separating``, where it gives a larger smallest corner value, the best dual of the corners
+    (:func:`certify.best_duals`, its time component under the same cap): a row the trajectories
+    keep apart then starts on the feasible side of its four constraints, and a conflicting one
+    as near to it as one dual gets. Avoidance in rounds takes these, since its rows enter the NLP
+    because they come near; with every interval pair in one NLP (the paper's setting) the mean
+    direction is kept, on which Table I case 1 takes 21 iterations rather than 38.
+    """
     L, Tr = prob.scaling.length, prob.scaling.time
     pairs = prob.pairs
     trajs = [replace(tr, eval_s=v.eval_s) for v, tr in zip(prob.vehicles, trajs)]
@@ -190,7 +201,15 @@ def pair_duals_from(prob: Problem, trajs: list[Trajectory]) -> np.ndarray:
     for oa, ob in av.PAIR_CORNERS:
         ra, rb = offsets[pairs[:, 0]] + pairs[:, 2] + oa, offsets[pairs[:, 1]] + pairs[:, 3] + ob
         corners.append(np.column_stack(av.pair_relative(list(positions[:, ra]), times[ra], list(positions[:, rb]), times[rb])))
-    return initial_duals(prob.zone.cset, np.array(corners), time_cap=min(_time_cap(prob), prob.zone.dual_time_bound))
+    cap = min(_time_cap(prob), prob.zone.dual_time_bound)
+    start = initial_duals(prob.zone.cset, np.array(corners), time_cap=cap)
+    if not separating:
+        return start
+    positions_per_vehicle, times_per_vehicle = [np.array(p) for p, _ in points], [t for _, t in points]
+    best, value = certify.best_duals(pairs, positions_per_vehicle, times_per_vehicle, prob.scenario.separation.shape,
+                                     prob.zone_distance, cap)
+    better = value > certify.corner_minimum(pairs, positions_per_vehicle, times_per_vehicle, start)
+    return np.where(better[:, None], best, start)
 
 
 def _time_cap(prob: Problem) -> float:

@@ -166,7 +166,7 @@ def build_round(clock: StageClock, sc: Scenario, plan: RoundPlan, inputs: RoundI
                        build_line)
     previous = inputs.previous
     if previous is None:
-        problem.initialise(prob, guesses)
+        problem.initialise(prob, guesses, separating=plan.in_rounds)
         start = None
     else:
         start = rounds.carry_over(previous.problem, previous.result, prob, previous.trajectories)

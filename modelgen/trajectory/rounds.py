@@ -108,18 +108,18 @@ def _keys(*tables: np.ndarray) -> list[np.ndarray]:
 def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs: list[Trajectory]) -> WarmStart:
     """The previous round's primal-dual point for the next round's NLP, in the new model's flat order.
 
-    Every variable starts from the trajectories (duals of new interval pairs from a separating
-    direction). What the old NLP also had keeps its solved value, its constraint multiplier and
-    its bound multipliers: items of the same name and shape, the rows of every evaluation point a
-    refinement kept (old points stay), of every interval it left whole, and of every interval
-    pair of two whole intervals. Interval numbers may shift (interval ``k`` of the refined grid is
-    another piece of time than interval ``k`` of the old one), so rows are matched by the old
-    points and intervals they stand for. A piece of a split interval has other corners than the
+    Every variable starts from the trajectories (duals of new interval pairs at their best
+    separating dual, :func:`problem.pair_duals_from`). What the old NLP also had keeps its solved
+    value, its constraint multiplier and its bound multipliers: items of the same name and shape,
+    the rows of every evaluation point a refinement kept (old points stay), of every interval it
+    left whole, and of every interval pair of two whole intervals. Interval numbers may shift
+    (interval ``k`` of the refined grid is another piece of time than interval ``k`` of the old
+    one), so rows are matched by the old points and intervals they stand for. A piece of a split interval has other corners than the
     whole, so its rows start afresh: the whole's pair dual started a random encounter's refined
     NLP where Ipopt's restoration phase failed (seed 88). Multipliers of new rows are unknown (NaN:
     zero in the warm start).
     """
-    problem.initialise(new, trajs)
+    problem.initialise(new, trajs, separating=True)
     rows = _RowMatch(old, new)
     x = np.concatenate([var.init.reshape(-1) for var in new.model.variables.values()])
     lower, upper = np.full(new.model.n_vars, np.nan), np.full(new.model.n_vars, np.nan)

@@ -40,9 +40,13 @@ _ROUNDS = {"mu_strategy": "adaptive", "tol": "1e-5", "constr_viol_tol": "1e-6", 
            "acceptable_compl_inf_tol": "1e-6"}
 # A warm round's point is not optimal for its new rows, so slacks and bounds are pushed and relaxed
 # as in a cold start, while the small multiplier pushes keep the previous duals where they were;
-# mu_init serves the monotone retry (the adaptive update chooses its own).
-_WARM = {"mu_init": "1e-4", "warm_start_bound_push": "1e-6", "warm_start_mult_bound_push": "1e-6",
-         "bound_push": "1e-2", "bound_frac": "1e-2", "bound_relax_factor": "1e-8"}
+# mu_init serves the monotone retry (the adaptive update chooses its own). The point is nearly
+# complementary, so the adaptive update takes a μ near its floor from the first iteration on; with
+# Ipopt's floor of 1e-11 the fraction-to-the-boundary rule cuts the steps that make the new rows
+# feasible to 10-50% of Newton's, so the floor is 1e-8.
+_WARM = {"mu_init": "1e-4", "mu_min": "1e-8", "warm_start_bound_push": "1e-6",
+         "warm_start_mult_bound_push": "1e-6", "bound_push": "1e-2", "bound_frac": "1e-2",
+         "bound_relax_factor": "1e-8"}
 
 SETTINGS: dict[str, TrajectorySettings] = {
     # The bundled driver: its own sparse LDL^T (solver_bin/README.md), ordered by AMD when cold and,

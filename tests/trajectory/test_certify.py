@@ -7,8 +7,8 @@ from scipy.optimize import linprog
 
 from modelgen.trajectory import avoidance
 from modelgen.trajectory import certify as certify_module
-from modelgen.trajectory.certify import (SHAPES, Kind, all_interval_pairs, certify, never_overlap,
-                                         segment_clearance)
+from modelgen.trajectory.certify import (SHAPES, Kind, all_interval_pairs, best_duals, certify, corner_minimum,
+                                         never_overlap, segment_clearance)
 
 MARGIN = 1e-6
 CASES = list(product((2, 3), SHAPES))
@@ -257,6 +257,32 @@ def test_random_certificates_are_valid_and_never_cover_a_conflict(dim, shape):
     # and conversely (the corners' hull is the swept parallelogram) clearance with margin has one
     assert np.all(clearance[found.certified] >= 1.0 + MARGIN - 1e-12)
     assert np.all(found.certified[clearance >= (1.0 + MARGIN) * (1 + 1e-9)])
+
+
+@pytest.mark.parametrize("dim,shape", CASES)
+def test_best_duals_separate_every_row_a_certificate_covers(dim, shape):
+    """The best dual lies in the polar set and under the time bound, its value is its smallest
+    corner value, and it separates (value ≥ 1) every row with a certificate, conflicts never."""
+    rng = np.random.default_rng(40 * dim + len(shape))
+    pairs, positions, times = _random_encounter(rng, dim, 3000)
+    z = _corners(pairs, positions, times)
+    common = np.array([start <= end for start, end in (_window(row, times) for row in pairs)])
+    for bound in (np.inf, 0.3):
+        y, value = best_duals(pairs, positions, times, shape, 1.0, bound)
+        assert np.array_equal(np.isfinite(value), common) and np.isfinite(y[common]).all()
+        y, value, rows = y[common], value[common], z[common]
+        polar = np.linalg.norm(y[:, :dim], axis=1) if shape == "disk" else np.abs(y[:, :dim]).sum(axis=1)
+        assert np.all(polar <= 1.0 + 1e-12) and np.all(np.abs(y[:, dim]) <= bound)
+        np.testing.assert_allclose(value, np.einsum("mcd,md->mc", rows, y).min(axis=1), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(value, corner_minimum(pairs[common], positions, times, y), rtol=1e-12, atol=1e-12)
+    y, value = best_duals(pairs, positions, times, shape, 1.0)
+    found = certify(pairs, positions, times, shape, 1.0)
+    separated = found.certified & common
+    assert separated.sum() > 100 and np.all(value[separated] >= 1.0)
+    certificate = corner_minimum(pairs[separated], positions, times, found.y[separated])
+    assert np.all(value[separated] >= certificate - 1e-12)     # no worse than the certificate's own dual
+    conflicting = common & (segment_clearance(pairs, positions, times, shape, 1.0) < 1.0)
+    assert conflicting.sum() > 50 and np.all(value[conflicting] < 1.0)
 
 
 def _golden_minimum(f, low, high, iterations=120):

@@ -191,3 +191,28 @@ def test_potential_field_guess_reaches_every_goal():
 def test_zone_shapes_build(shape):
     prob = problem.build(_two_vehicles(shape=shape))
     assert any(n.startswith("pairs_polar") for n in prob.model.constraints)
+
+
+def test_separating_pair_duals_start_every_separated_row_feasible():
+    """With ``separating``, every interval pair whose straight segments keep the separation (so a
+    certificate exists) starts with its four corner values at least 1; the mean direction alone
+    leaves some of them below, and rows in conflict are started no worse than by it."""
+    from modelgen.scenarios import generators
+    from modelgen.trajectory import certify, rounds
+
+    s = generators.build("crossing", n=12, seed=3)
+    prob = problem.build(s)
+    guesses = [initial.straight_line(v, prob.grid) for v in s.vehicles]
+    positions, times = rounds.scaled_points(prob, guesses)
+    shape, distance = s.separation.shape, prob.zone_distance
+    clearance = certify.segment_clearance(prob.pairs, positions, times, shape, distance)
+    separated = np.isfinite(clearance) & (clearance >= 1 + 1e-6)
+    values = {}
+    for separating in (False, True):
+        problem.initialise(prob, guesses, separating=separating)
+        assert np.all(prob.zone.cset.polar_value(prob.pair_y.init) <= 1 + 1e-9)
+        values[separating] = certify.corner_minimum(prob.pairs, positions, times, prob.pair_y.init)
+    assert separated.sum() > 50 and np.any(values[False][separated] < 1)
+    assert np.all(values[True][separated] >= 1)
+    assert np.all(values[True] >= values[False] - 1e-12)
+    assert np.any(values[True][clearance < 1] > values[False][clearance < 1])

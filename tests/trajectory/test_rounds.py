@@ -68,7 +68,7 @@ def test_a_refined_round_keeps_the_duals_of_pairs_of_whole_intervals_and_starts_
     new = problem.build(sc, eval_s=new_s, pairs=rounds.remap_pairs(old.pairs, old_s, new_s))
     start = rounds.carry_over(old, solved, new, guesses)
     fresh = problem.build(sc, eval_s=new_s, pairs=new.pairs)
-    problem.initialise(fresh, guesses)
+    problem.initialise(fresh, guesses, separating=True)
     named = rounds.in_old_intervals(new.pairs, old_s, new_s)
     keys = {tuple(r): k for k, r in enumerate(old.pairs)}
     whole = (named[:, 2:] >= 0).all(axis=1)

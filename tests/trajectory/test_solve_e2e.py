@@ -65,11 +65,17 @@ def test_table1_case(name, tmp_path, capsys):
 
 @pytest.mark.parametrize("name", sorted(PAPER_TIMES))
 def test_table1_case_in_rounds_with_refinement(name, tmp_path):
-    """The default setting: the same finishing times, every left-out interval pair certified, and the
-    flown polynomials never closer than the separation."""
+    """The default setting: every left-out interval pair certified, the flown polynomials never
+    closer than the separation; the paper's finishing times in cases 1 and 2, and in case 3 a lower
+    total time than the paper setting's (a4 takes a shorter delay instead of a1)."""
     code, r = run(name, tmp_path, "--no-plots")
-    for vehicle, t in PAPER_TIMES[name].items():
-        assert abs(r["finishing_times"][vehicle] - t) <= TOLERANCE_S, (vehicle, r["finishing_times"])
+    if name == "table1_case3":
+        paper = run(name, tmp_path / "paper", "--paper", "--no-plots")[1]
+        assert r["objective"] < paper["objective"] - 5.0, (r["objective"], paper["objective"])
+        assert r["finishing_times"]["a1"] < PAPER_TIMES[name]["a1"] - 5.0
+    else:
+        for vehicle, t in PAPER_TIMES[name].items():
+            assert abs(r["finishing_times"][vehicle] - t) <= TOLERANCE_S, (vehicle, r["finishing_times"])
     assert r["avoidance"] == "rounds" and r["pairs_uncertified"] == 0
     assert r["pairs_in_nlp"] + r["pairs_certified"] >= len(r["trajectories"]) * (len(r["trajectories"]) - 1) // 2 * 36
     assert r["min_separation_ratio"] >= 1 - 1e-6
@@ -78,8 +84,9 @@ def test_table1_case_in_rounds_with_refinement(name, tmp_path):
 
 
 def test_table1_case3_delays_a1_by_a_longer_path(tmp_path):
-    """An aircraft cannot stop: a1's ten seconds of delay in case 3 are flown, on a longer path than in case 2."""
-    lengths = {name: path_length(run(name, tmp_path, "--no-plots")[1]["trajectories"]["a1"])
+    """An aircraft cannot stop: a1's ten seconds of delay in the paper's case 3 are flown, on a
+    longer path than in case 2."""
+    lengths = {name: path_length(run(name, tmp_path, "--paper", "--no-plots")[1]["trajectories"]["a1"])
                for name in ("table1_case2", "table1_case3")}
     assert lengths["table1_case3"] > 1.2 * lengths["table1_case2"]
 
