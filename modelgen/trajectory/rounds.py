@@ -114,10 +114,10 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
     the rows of every evaluation point a refinement kept (old points stay), of every interval it
     left whole, and of every interval pair of two whole intervals. Interval numbers may shift
     (interval ``k`` of the refined grid is another piece of time than interval ``k`` of the old
-    one), so rows are matched by the old points and intervals they stand for. A piece of a split interval has other corners than the
-    whole, so its rows start afresh: the whole's pair dual started a random encounter's refined
-    NLP where Ipopt's restoration phase failed (seed 88). Multipliers of new rows are unknown (NaN:
-    zero in the warm start).
+    one), so rows are matched by the old points and intervals they stand for. A piece of a split
+    interval has other corners than the whole, so its rows start afresh: the whole's pair dual
+    started a random encounter's refined NLP where Ipopt's restoration phase failed (seed 88).
+    Multipliers of new rows are unknown (NaN: zero in the warm start).
     """
     problem.initialise(new, trajs, separating=True)
     rows = _RowMatch(old, new)
