@@ -217,8 +217,8 @@ def test_a_solver_is_stopped_gently_when_its_parent_ignores_or_blocks_sigint(tmp
     """The solver gets SIGINT's default action back, so its own handler writes the .sol; inherited,
     the SIGINT would do nothing and the SIGTERM after the grace would leave no .sol."""
     solver = fake_solver(tmp_path, f"""
-        print("ready", flush=True)
         try:
+            print("ready", flush=True)
             time.sleep(600)
         except KeyboardInterrupt:
             open(stub + ".sol", "w").write({sol_text(code=403, message="fake: stopped by SIGINT")!r})
