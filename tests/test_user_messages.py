@@ -47,7 +47,7 @@ def fake_case(label: str, extra: float) -> dict:
     figures = {"status": "solved", "solver_time_s": 1.25, "pipeline_time_s": 2.5, "iterations": 30, "objective": 61.7,
                "finishing_times": {"a1": 19.2}, "min_separation_ratio": 1.0, "min_separation_ratio_poly": 0.995}
     default = {**{key: None for key in table1.DEFAULT_FIELDS}, **figures, "rounds": [1, 2],
-               "pipeline_time_s": 2.5 + extra}
+               "pipeline_time_s": 2.5 + extra, "objective": 58.25}
     paper_case = next(case for case in table1.CASES if case.label == label)
     return table1.case_entry(paper_case, figures, default)
 
@@ -60,5 +60,6 @@ def test_the_terminal_table_fits_its_longest_label_and_explains_extra():
     assert len(rows) == 2   # the paper setting's row and the default setting's
     assert all(row[len(longest)] == " " for row in rows)
     assert rows[0].split()[len(longest.split())] == "solved"
+    assert " 61.70 " in rows[0] and " 58.25 " in rows[1]   # each setting's objective
     assert " +0.750 " in text and " -1.500 " in text
     assert "extra s: the default setting's pipeline time minus the paper setting's; negative where it is faster" in text
