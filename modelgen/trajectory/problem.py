@@ -188,7 +188,7 @@ def pair_duals_from(prob: Problem, trajs: list[Trajectory], separating: bool = F
     keep apart then starts on the feasible side of its four constraints, and a conflicting one
     as near to it as one dual gets. Avoidance in rounds takes these, since its rows enter the NLP
     because they come near; with every interval pair in one NLP (the paper's setting) the mean
-    direction is kept, on which Table I case 1 takes 21 iterations rather than 38.
+    direction is kept, which Table I is measured from.
     """
     L, Tr = prob.scaling.length, prob.scaling.time
     pairs = prob.pairs

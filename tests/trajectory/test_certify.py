@@ -389,5 +389,10 @@ def test_empty_input_and_unknown_shape():
     found = certify(empty, positions, times, "disk", 1.0)
     assert found.certified.shape == (0,) and found.y.shape == (0, 3)
     assert segment_clearance(empty, positions, times, "box", 1.0).shape == (0,)
+    y, value = best_duals(empty, positions, times, "disk", 1.0)
+    assert y.shape == (0, 3) and value.shape == (0,)
+    assert corner_minimum(empty, positions, times, y).shape == (0,)
     with pytest.raises(ValueError):
         certify(all_interval_pairs([3, 3]), positions, times, "sphere", 1.0)
+    with pytest.raises(ValueError):
+        best_duals(all_interval_pairs([3, 3]), positions, times, "sphere", 1.0)

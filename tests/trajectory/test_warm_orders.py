@@ -23,7 +23,7 @@ def test_the_warm_rounds_of_a_ring_factorize_less_than_twice_per_iteration_with_
 def test_the_warm_rounds_of_crossing_traffic_cost_what_they_add():
     """Each warm round of crossing traffic of 30 (35-41 new interval pairs on 59-137, the new rows'
     duals at their best separating dual) takes at most 20 iterations; with the barrier parameter
-    allowed down to Ipopt's default 1e-11, the last takes 30, its steps cut short at the boundary."""
+    allowed down to Ipopt's default 1e-11 the last takes more, its steps cut short at the boundary."""
     outcome = solve_scenario(generators.build("crossing", n=30, seed=0), SolveOptions(comments=False))
     assert outcome.status == "solved"
     warm = [r for r in outcome.to_json()["rounds"] if r["round"] > 1]
