@@ -5,15 +5,15 @@ and of a ring, in its default setting, with the driver's ``kkt_dump`` writing th
 factorization of that round (the round's iteration limit is set to ``--at``, which ends the
 pipeline there; ``--dump-time`` seconds bound it). Each matrix is then factorized by
 ``solver_bin/bin/kktfactor`` with every solver and ordering below, in a process of its own, best of
-``--repeat``: ``ldlt`` and MUMPS (Debian's sequential build, no METIS) on one core; SPRAL SSIDS
-(``cmeel-spral``) and MKL PARDISO (``mkl``, symmetric indefinite) with 1 and 2 OpenMP threads.
+``--repeat``: MUMPS (Debian's sequential build, no METIS) on one core; ``ldlt`` (``ldlt_threads``),
+SPRAL SSIDS (``cmeel-spral``) and MKL PARDISO (``mkl``, symmetric indefinite) on 1 and 2 threads.
 ``ldlt`` chooses its order on the round's first matrix and factorizes the dumped one in that order,
 as in a solve (the first factorization decides which diagonals are zero); ``ldlt*`` is the same
 with the order chosen on the dumped matrix itself, which a solve does not do.
 
 Per matrix and solver: the analysis and the numeric factorization seconds (the second
 factorization of the analysed pattern, which Ipopt repeats every iteration), their ratio to the
-faster of ``ldlt``'s two orderings measured in the same run, the entries of L (with D), the negative eigenvalues
+faster of ``ldlt``'s two orderings on one thread, measured in the same run, the entries of L (with D), the negative eigenvalues
 less the constraints (0 when the inertia is that of a regular KKT system; every solver that
 factorizes accurately finds the same number) and the relative residual of one solve without
 refinement.
@@ -46,12 +46,13 @@ from modelgen.trajectory.pipeline import solve_scenario
 REPO = Path(__file__).resolve().parents[1]
 KKTFACTOR = REPO / "solver_bin" / "bin" / "kktfactor"
 CASES = ["crossing_100", "crossing_200", "crossing_400", "ring_50"]
-# (solver, ordering, threads); ldlt and MUMPS are sequential here
-CONFIGURATIONS = ([("ldlt", o, 1) for o in ("metis", "amd")] + [("ldlt*", o, 1) for o in ("metis", "amd")]
+# (solver, ordering, threads); MUMPS is sequential here
+CONFIGURATIONS = ([("ldlt", o, t) for t in (1, 2) for o in ("metis", "amd")]
+                  + [("ldlt*", o, 1) for o in ("metis", "amd")]
                   + [("mumps", o, 1) for o in ("amd", "amf", "pord", "scotch")]
                   + [(s, o, t) for t in (1, 2) for s, orders in (("spral", ("metis", "amd", "matching")),
                                                                 ("pardiso", ("metis", "amd"))) for o in orders])
-REFERENCES = [("ldlt", "metis", 1), ("ldlt", "amd", 1)]   # ratios are to the faster of the two
+REFERENCES = [("ldlt", "metis", 1), ("ldlt", "amd", 1)]   # ratios are to the faster of the two, on one thread
 
 
 def parse_arguments() -> argparse.Namespace:

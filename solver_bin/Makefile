@@ -9,7 +9,7 @@ IPOPT_INC ?= /usr/include/coin
 LDLIBS   ?= -lipopt -lamd -lcxsparse -lldl -lmetis -lblas -ldl
 
 CORE = src/nl_reader.cpp src/expr.cpp
-DRV  = src/kkt_dump.cpp src/factor_stats.cpp src/ssids_api.cpp src/spral_abi.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
+DRV  = src/kkt_dump.cpp src/factor_stats.cpp src/ssids_api.cpp src/spral_abi.cpp src/tnlp.cpp src/sol_writer.cpp src/options.cpp src/suffix.cpp src/watchdog.cpp src/ldlt.cpp src/supernodal.cpp src/blas_threads.cpp src/ma27_abi.cpp src/console.cpp src/main.cpp
 HDRS = $(wildcard src/*.hpp)
 
 all: bin/ipopt bin/nlcheck bin/ldltcheck bin/kktfactor
@@ -22,14 +22,14 @@ bin/ipopt: $(patsubst src/%.cpp,build/%.o,$(CORE) $(DRV))
 	@mkdir -p bin
 	$(CXX) $(CXXFLAGS) -pthread -o $@ $^ $(LDLIBS)
 
-bin/ldltcheck: build/ldlt.o build/supernodal.o build/ldltcheck.o
+bin/ldltcheck: build/ldlt.o build/supernodal.o build/blas_threads.o build/ldltcheck.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -lamd -lcxsparse -lldl -lmetis -lblas
+	$(CXX) $(CXXFLAGS) -pthread -o $@ $^ -lamd -lcxsparse -lldl -lmetis -lblas -ldl
 
 # factorizes KKT dumps offline with ldlt, MUMPS, SPRAL or PARDISO (the last two opened at run time)
-bin/kktfactor: build/ldlt.o build/supernodal.o build/kkt_dump.o build/ssids_api.o build/kktfactor.o
+bin/kktfactor: build/ldlt.o build/supernodal.o build/blas_threads.o build/kkt_dump.o build/ssids_api.o build/kktfactor.o
 	@mkdir -p bin
-	$(CXX) $(CXXFLAGS) -o $@ $^ -ldmumps_seq -lamd -lcxsparse -lldl -lmetis -lblas -ldl
+	$(CXX) $(CXXFLAGS) -pthread -o $@ $^ -ldmumps_seq -lamd -lcxsparse -lldl -lmetis -lblas -ldl
 
 bin/nlcheck: $(patsubst src/%.cpp,build/%.o,$(CORE) src/nlcheck.cpp)
 	@mkdir -p bin

@@ -6,9 +6,10 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-pkgs=(coinor-libipopt-dev libmumps-seq-dev libsuitesparse-dev libmetis-dev liblapack-dev libblas-dev libopenblas0-serial g++ make)
+pkgs=(coinor-libipopt-dev libmumps-seq-dev libsuitesparse-dev libmetis-dev liblapack-dev libblas-dev libopenblas0-serial libopenblas0-pthread g++ make)
 if [ "${1:-}" = "--with-clang" ]; then pkgs+=(clang libclang-rt-14-dev); fi
 bash apt-missing.sh solver_bin/setup "${pkgs[@]}"
+bash blas-alternatives.sh
 
 if make -q all >/dev/null 2>&1; then
   echo "solver_bin/setup: bin/ipopt is up to date"

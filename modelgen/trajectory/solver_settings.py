@@ -49,11 +49,13 @@ _WARM = {"mu_init": "1e-4", "mu_min": "1e-8", "warm_start_bound_push": "1e-6",
          "bound_relax_factor": "1e-8"}
 
 SETTINGS: dict[str, TrajectorySettings] = {
-    # The bundled driver: its own sparse LDL^T (solver_bin/README.md), ordered by AMD when cold and,
-    # warm, by its automatic choice (AMD, or METIS where that fills L less; solver_bin/README.md says
-    # when and why). A failed attempt is retried with the monotone barrier update and METIS (with
-    # its maximum matching), which pairs every zero-diagonal row where AMD's re-orders run out.
-    "bundled": TrajectorySettings({"linear_solver": "ldlt"}, _ROUNDS, {**_WARM, "ldlt_ordering": "auto"},
+    # The bundled driver: its own sparse LDL^T (solver_bin/README.md) on two threads, ordered by AMD
+    # when cold and, warm, by its automatic choice (AMD, or METIS where that fills L less;
+    # solver_bin/README.md says when and why). A failed attempt is retried with the monotone barrier
+    # update and METIS (with its maximum matching), which pairs every zero-diagonal row where AMD's
+    # re-orders run out.
+    "bundled": TrajectorySettings({"linear_solver": "ldlt", "ldlt_threads": "2"}, _ROUNDS,
+                                  {**_WARM, "ldlt_ordering": "auto"},
                                   {"mu_strategy": "monotone", "ldlt_ordering": "metis"}),
     # Ipopt's own AMPL driver: the same, with its own linear solver.
     "ipopt": TrajectorySettings({}, _ROUNDS, _WARM, {"mu_strategy": "monotone"}),

@@ -18,6 +18,7 @@ struct FactorStats {
   double total_flops = 0.0;      // flops of all numeric factorizations (those reported singular included)
   const char* ordering = "";  // where the last factor's order came from
   const char* kernel = "";    // the last factor's numeric kernel
+  int threads = 1;            // threads the last factor ran on (ldlt)
 };
 
 // "<solver> summary: factorizations=... kernel=..." on one line, or nothing without factorizations.

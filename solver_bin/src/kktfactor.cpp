@@ -9,7 +9,7 @@
 //     mumps   amd|amf|scotch|pord|qamd   Debian's sequential MUMPS, the options Ipopt 3.11 sets
 //     spral   metis|amd|matching         SPRAL SSIDS, loaded from $SPRAL_LIBRARY
 //     pardiso amd|metis                  MKL PARDISO (mtype -2), loaded from $MKL_LIBRARY
-// Threads come from OMP_NUM_THREADS (SPRAL, PARDISO; MUMPS and ldlt here are sequential). The
+// Threads come from OMP_NUM_THREADS (SPRAL, PARDISO, ldlt with 1 or 2; MUMPS is sequential here). The
 // libraries of SPRAL and MKL are opened at run time, so that the driver never depends on them.
 #include <dlfcn.h>
 
@@ -115,6 +115,7 @@ Run run_ldlt(const Csc& a, const std::string& ordering, const std::vector<double
   for (int j = 0; j < a.n; ++j)
     for (int q = a.p[j]; q < a.p[j + 1]; ++q) row.push_back(a.i[q]), col.push_back(j);
   SparseLDLT f;
+  if (const char* threads = std::getenv("OMP_NUM_THREADS")) f.set_threads(std::atoi(threads));
   if (ordering == "amd") f.set_ordering(SparseLDLT::Ordering::amd);
   else if (ordering == "metis") f.set_ordering(SparseLDLT::Ordering::metis);
   else fail("ldlt orderings: amd, metis; got " + ordering);

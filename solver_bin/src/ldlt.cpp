@@ -490,6 +490,7 @@ bool SparseLDLT::symbolic() {
   factor_flops_ = 0.0;
   for (int c : lnz_) factor_flops_ += static_cast<double>(c) * c + 2.0 * c;
   if (kernel_ == Kernel::supernodal) {
+    supernodal_.set_threads(threads_);
     if (!supernodal_.analyse(n, cp_, ci_, parent_, lnz_, factor_memory_budget())) return false;
     li_.clear();
     lx_.clear();

@@ -42,6 +42,10 @@ class SparseLDLT {
   // the multiply-adds of a factorization (the default).
   enum class Kernel { simplicial, supernodal, automatic };
   void set_kernel(Kernel k) { kernel_asked_ = k; }
+  // Threads of the supernodal kernel (1 or 2; SupernodalLDLT::factor), from the next order on,
+  // and those the current order runs on (1 for the simplicial kernel and for small factors).
+  void set_threads(int threads) { threads_ = threads; }
+  int threads_used() const { return kernel_ == Kernel::supernodal ? supernodal_.threads_used() : 1; }
   // The kernel of the current order (simplicial or supernodal).
   Kernel chosen_kernel() const { return kernel_; }
   // Ordering used whenever the order is chosen (first factorization, re-orderings); default amd.
@@ -103,6 +107,7 @@ class SparseLDLT {
   std::vector<double> work_;              // LDL's dense scratch Y of the factorization
   SupernodalLDLT supernodal_;             // the supernodal kernel's factor
   Kernel kernel_asked_ = Kernel::automatic;
+  int threads_ = 1;
   Kernel kernel_ = Kernel::simplicial;
   std::vector<double> scale_;             // S, in the new order
   std::vector<char> zero_diag_;           // nodes the current order treats as zero-diagonal

@@ -1,16 +1,18 @@
 // ldltcheck.cpp - SparseLDLT on one matrix or a sequence of them, for the tests:
-//   ldltcheck [amd|metis|auto [auto|simplicial|supernodal]] < matrices
+//   ldltcheck [amd|metis|auto [auto|simplicial|supernodal [1|2]]] < matrices   (the last: threads)
 //
 // Input (whitespace separated), per matrix: n nz, then nz lines "row col value" (0-based), then n
 // right-hand-side values.  One factorization object takes them all in turn, as Ipopt's calls do:
 // a matrix with the pattern of the one before only brings new values, any other a new pattern.
 // Output per matrix: "singular rank orders" or "ok negatives factor_entries supernodes
 // widest_supernode orders" followed by the n solution values, one per line (orders: the orders
-// chosen so far).
+// chosen so far); with the threads given, "matrix K: T threads" on stderr (those it ran on).
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <vector>
 
+#include "blas_threads.hpp"
 #include "ldlt.hpp"
 
 int main(int argc, char** argv) {
@@ -30,6 +32,17 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "ldltcheck: the kernel is auto, simplicial or supernodal\n");
       return 2;
     }
+  }
+  if (argc > 3) {
+    if (std::strcmp(argv[3], "1") && std::strcmp(argv[3], "2")) {
+      std::fprintf(stderr, "ldltcheck: the threads are 1 or 2\n");
+      return 2;
+    }
+    if (!std::strcmp(argv[3], "2") && !nlsolve::thread_safe_blas()) {
+      std::fprintf(stderr, "ldltcheck: two threads need a BLAS that two threads may call at once\n");
+      return 2;
+    }
+    f.set_threads(std::atoi(argv[3]));
   }
   std::vector<int> row, col, last_row, last_col;
   int last_n = 0;
@@ -63,7 +76,9 @@ int main(int argc, char** argv) {
       last_row = row;
       last_col = col;
     }
-    if (f.factor(val.data()) != nlsolve::SparseLDLT::Status::ok) {
+    const nlsolve::SparseLDLT::Status status = f.factor(val.data());
+    if (argc > 3) std::fprintf(stderr, "matrix %d: %d threads\n", matrix, f.threads_used());
+    if (status != nlsolve::SparseLDLT::Status::ok) {
       std::printf("singular %d %ld\n", f.rank(), f.orders());
       continue;
     }

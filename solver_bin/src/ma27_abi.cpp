@@ -42,6 +42,7 @@ void ldlt_ma27ad(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, ip
   auto f = std::make_unique<SparseLDLT>();
   f->set_ordering(g_setup.ordering);
   f->set_kernel(g_setup.kernel);
+  f->set_threads(g_setup.threads);
   if (*n < 1 || !f->set_pattern(*n, *nz, row.data(), col.data())) {
     info[0] = *iflag = 1;   // MA27: an index out of range
     return;
@@ -83,6 +84,7 @@ void ldlt_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, do
   g_stats.total_flops += f->factor_flops();
   g_stats.ordering = f->chosen_ordering() == SparseLDLT::Ordering::metis ? "metis" : "amd";
   g_stats.kernel = f->chosen_kernel() == SparseLDLT::Kernel::supernodal ? "supernodal" : "simplicial";
+  g_stats.threads = f->threads_used();
   info[0] = st == SparseLDLT::Status::ok ? 0 : 3;
   info[1] = f->rank();
   info[14] = f->negatives();

@@ -20,6 +20,7 @@ namespace nlsolve {
 struct LdltSetup {
   SparseLDLT::Ordering ordering = SparseLDLT::Ordering::amd;
   SparseLDLT::Kernel kernel = SparseLDLT::Kernel::automatic;
+  int threads = 1;
   KktDumpSetup dump;
 };
 

@@ -23,6 +23,7 @@
 #include "IpIpoptApplication.hpp"
 #include "IpoptConfig.h"
 #include "console.hpp"
+#include "blas_threads.hpp"
 #include "expr.hpp"
 #include "ma27_abi.hpp"
 #include "nl_reader.hpp"
@@ -216,7 +217,7 @@ void write_stats(const std::string& path, double t_read, double t_setup, double 
        << ", \"ldlt_solve_s\": " << ls.solve_seconds
        << ", \"ldlt_factor_entries\": " << ls.factor_entries << ", \"ldlt_factor_flops\": " << ls.factor_flops
        << ", \"ldlt_total_flops\": " << ls.total_flops << ", \"ldlt_ordering\": \"" << ls.ordering << "\""
-       << ", \"ldlt_kernel\": \"" << ls.kernel << "\"";
+       << ", \"ldlt_kernel\": \"" << ls.kernel << "\", \"ldlt_threads\": " << ls.threads;
   os << "}\n";
 }
 
@@ -230,6 +231,12 @@ bool run_ipopt(const Problem& P, Evaluator& ev, double sign, const DriverOptions
     LdltSetup setup;
     setup.ordering = opt.ldlt_ordering;
     setup.kernel = opt.ldlt_kernel;
+    setup.threads = opt.ldlt_threads;
+    if (setup.threads > 1 && !thread_safe_blas()) {
+      std::cerr << "ipopt: ldlt_threads=2 needs a BLAS that two threads may call at once: the system's is "
+                   "OpenBLAS's serial build and libopenblas0-pthread is not installed; ldlt runs on one thread\n";
+      setup.threads = 1;
+    }
     setup.dump = dump;
     register_ldlt_as_ma27(setup);
   }

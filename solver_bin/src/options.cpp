@@ -142,6 +142,12 @@ bool parse_option_words(const std::vector<std::string>& words, DriverOptions& op
         err = "ldlt_kernel must be auto, simplicial or supernodal, got '" + v + "'";
         return false;
       }
+    } else if (k == "ldlt_threads") {
+      if (v != "1" && v != "2") {
+        err = "ldlt_threads must be 1 or 2, got '" + v + "'";
+        return false;
+      }
+      opt.ldlt_threads = v == "2" ? 2 : 1;
     } else if (k == "kkt_dump") {
       const size_t slash = v.rfind('/');
       const std::string folder = slash == std::string::npos ? "." : v.substr(0, std::max<size_t>(slash, 1));
@@ -207,6 +213,7 @@ void list_options(Ipopt::IpoptApplication& app, std::FILE* out) {
       {"linear_solver", "Ipopt's linear_solver, plus ldlt (the driver's sparse LDL^T) and spral (SPRAL SSIDS)"},
       {"ldlt_ordering", "fill-reducing order for ldlt: amd, metis or auto"},
       {"ldlt_kernel", "numeric kernel of ldlt: auto, simplicial or supernodal"},
+      {"ldlt_threads", "threads of ldlt's supernodal kernel: 1 (default) or 2"},
       {"spral_ordering", "fill-reducing order for spral: amd, metis or matching"},
       {"spral_threads", "OpenMP threads of spral (default 1)"},
       {"spral_library", "path of libspral.so (default: $SPRAL_LIBRARY, else solver_bin/lib/libspral.so)"},

@@ -20,6 +20,7 @@ struct DriverOptions {
   bool ldlt = false;            // linear_solver=ldlt: factorize with SparseLDLT through Ipopt's MA27 interface
   SparseLDLT::Ordering ldlt_ordering = SparseLDLT::Ordering::amd;   // ldlt_ordering=amd|metis|auto
   SparseLDLT::Kernel ldlt_kernel = SparseLDLT::Kernel::automatic;   // ldlt_kernel=auto|simplicial|supernodal
+  int ldlt_threads = 1;         // ldlt_threads=1|2: threads of the supernodal kernel
   bool spral = false;           // linear_solver=spral: SPRAL SSIDS through Ipopt's MA27 interface
   std::string spral_ordering = "amd";   // spral_ordering=amd|metis|matching
   int spral_threads = 1;        // spral_threads=N: OpenMP threads of SSIDS

@@ -2,9 +2,11 @@
 #include "supernodal.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <queue>
+#include <thread>
 
-#include <cblas.h>
 
 namespace nlsolve {
 
@@ -18,6 +20,17 @@ constexpr long kGemmMin = 4096;
 constexpr int kTall = 32;
 // Panels at least this wide are solved by dtrsv and dgemv.
 constexpr int kSolveBlas = 16;
+
+// Work is counted in multiply-adds.  An update costs this much beyond its multiply-adds (the
+// row positions, the call).
+constexpr double kUpdateCost = 64;
+// Factorizations of less work than this keep to one thread: starting the second costs more.
+constexpr double kParallelWork = 4e6;
+// A supernode above the two threads' subtrees is shared by both from this much work on (its
+// updates split by panel columns, its blocked factorization by rows and block columns).
+constexpr double kSharedWork = 2e5;
+// Cuts of the elimination tree tried when looking for two subtrees of equal work.
+constexpr int kMaxCuts = 512;
 
 // Relaxed amalgamation: a supernode joins its parent while the explicit zeros this creates stay
 // below a fraction of the merged panel's entries that shrinks as the panel widens (CHOLMOD's rule,
@@ -82,7 +95,7 @@ bool SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
 
   // Rows of each supernode: its columns, then the rows below them in A's columns and in its
   // children's patterns (a child's rows below its own columns are all at least its parent).
-  std::vector<int> child_head(ns, -1), child_next(ns, -1), mark(n, -1);
+  std::vector<int> child_head(ns, -1), child_next(ns, -1), mark(n, -1), parent_super(ns, -1);
   row_start_.assign(1, 0);
   row_index_.clear();
   for (int s = 0; s < ns; ++s) {
@@ -108,6 +121,7 @@ bool SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
     row_start_.push_back(static_cast<int>(row_index_.size()));
     if (parent[l] >= 0) {
       const int p = super_[parent[l]];
+      parent_super[s] = p;
       child_next[s] = child_head[p];
       child_head[p] = s;
     }
@@ -122,7 +136,8 @@ bool SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
     values_.reset();
     return false;
   }
-  map_.assign(n, 0);
+  std::vector<int>& map = scratch_[0].map;
+  map.assign(n, 0);
   entry_.clear();
   entry_.reserve(cp[n]);
   entry_offset_.clear();
@@ -130,20 +145,26 @@ bool SupernodalLDLT::analyse(int n, const std::vector<int>& cp, const std::vecto
   entry_start_.assign(1, 0);
   for (int s = 0; s < ns; ++s) {
     const int rows = row_start_[s + 1] - row_start_[s];
-    for (int k = 0; k < rows; ++k) map_[row_index_[row_start_[s] + k]] = k;
+    for (int k = 0; k < rows; ++k) map[row_index_[row_start_[s] + k]] = k;
     for (int c = first_[s]; c < first_[s + 1]; ++c)
       for (int q = lower_p[c]; q < lower_p[c + 1]; ++q) {
         entry_.push_back(lower_pos[q]);
-        entry_offset_.push_back(map_[lower_row[q]] + (c - first_[s]) * rows);
+        entry_offset_.push_back(map[lower_row[q]] + (c - first_[s]) * rows);
       }
     entry_start_.push_back(static_cast<int>(entry_.size()));
   }
   values_.reset(new double[value_start_.back()]);   // each panel is zeroed when it is assembled
   d_.assign(n, 0.0);
-  head_.assign(ns, -1);
-  next_.assign(ns, -1);
-  cursor_.assign(ns, 0);
+  scratch_[1].map.assign(n, 0);
+  schedule_updates(parent_super);
+  partition(parent_super);
   return true;
+}
+
+void SupernodalLDLT::set_threads(int threads) {
+  const DenseKernels* safe = threads >= 2 ? thread_safe_blas() : nullptr;
+  threads_ = safe ? 2 : 1;
+  blas_ = safe ? safe : &process_blas();
 }
 
 int SupernodalLDLT::widest() const {
@@ -152,26 +173,161 @@ int SupernodalLDLT::widest() const {
   return widest;
 }
 
-// Subtracts from the panel of s the update of descendant d: rows R of d from its cursor on, of
-// which the first k1 are columns of s, give (L_d D_d L_d^T)[R, R[0..k1)].  Then d waits for the
-// supernode of its next row, if it has one.
-void SupernodalLDLT::update(int d, int s, double* panel, int rows_s) {
+// The updates every supernode receives, in the order the left-looking sweep meets them: each
+// supernode, once factorized, waits in a list for the supernode of its next row below, which
+// takes it, subtracts the rows that are its columns and passes it on to the supernode of the
+// row after those.
+void SupernodalLDLT::schedule_updates(const std::vector<int>& parent_super) {
+  const int ns = supernodes();
+  std::vector<int> head(ns, -1), next(ns, -1), cursor(ns, 0);
+  update_start_.assign(1, 0);
+  update_.clear();
+  update_from_.clear();
+  update_to_.clear();
+  for (int s = 0; s < ns; ++s) {
+    const int last_s = first_[s + 1] - 1;
+    for (int d = head[s], after; d >= 0; d = after) {
+      after = next[d];
+      const int rows_d = row_start_[d + 1] - row_start_[d];
+      const int* row = row_index_.data() + row_start_[d];
+      int q = cursor[d];
+      while (q < rows_d && row[q] <= last_s) ++q;
+      update_.push_back(d);
+      update_from_.push_back(cursor[d]);
+      update_to_.push_back(q);
+      cursor[d] = q;
+      if (q < rows_d) {
+        const int t = super_[row[q]];
+        next[d] = head[t];
+        head[t] = d;
+      }
+    }
+    update_start_.push_back(static_cast<int>(update_.size()));
+    const int width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
+    if (rows > width) {
+      cursor[s] = width;
+      const int t = super_[row_index_[row_start_[s] + width]];
+      next[s] = head[t];
+      head[t] = s;
+    }
+  }
+}
+
+// Which supernodes each thread factorizes (Geist and Ng's subtree-to-thread mapping): starting
+// from the roots, the heaviest subtree is cut (its root joins the top part, its children become
+// subtrees) until the subtrees, dealt to two threads heaviest first, balance best against the
+// work left at the top, which the two threads share supernode by supernode where it is large.
+void SupernodalLDLT::partition(const std::vector<int>& parent_super) {
+  const int ns = supernodes();
+  std::vector<double> work(ns, 0.0), subtree(ns, 0.0);
+  for (int s = 0; s < ns; ++s) {
+    const double width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
+    work[s] = (rows - width) * width * width / 2 + width * width * width / 6 + (entry_start_[s + 1] - entry_start_[s]);
+    for (int k = update_start_[s]; k < update_start_[s + 1]; ++k) {
+      const int d = update_[k];
+      const double k1 = update_to_[k] - update_from_[k], k2 = row_start_[d + 1] - row_start_[d] - update_from_[k];
+      work[s] += k1 * k2 * (first_[d + 1] - first_[d]) + kUpdateCost;
+    }
+  }
+  double total = 0.0;
+  for (int s = 0; s < ns; ++s) {
+    subtree[s] += work[s];
+    if (parent_super[s] >= 0) subtree[parent_super[s]] += subtree[s];
+    else total += subtree[s];
+  }
+  for (auto& list : subtrees_) list.clear();
+  top_.clear();
+  split_.assign(ns, 0);
+  split_column_.assign(ns, 0);
+  if (total < kParallelWork) return;
+
+  std::vector<std::vector<int>> children(ns);
+  std::vector<int> roots;
+  for (int s = 0; s < ns; ++s) (parent_super[s] >= 0 ? children[parent_super[s]] : roots).push_back(s);
+  const auto heavier = [&](int a, int b) { return subtree[a] != subtree[b] ? subtree[a] > subtree[b] : a < b; };
+  const auto lighter = [&](int a, int b) { return heavier(b, a); };
+  std::priority_queue<int, std::vector<int>, decltype(lighter)> frontier(lighter, roots);
+  std::vector<int> cut;
+  double top = 0.0, below = total, best = total;
+  size_t best_cuts = 0;
+  for (int step = 0; step <= kMaxCuts && !frontier.empty(); ++step) {
+    // the two threads' share of the subtrees: half their work, unless the heaviest is more
+    const int h = frontier.top();
+    const double span = top + std::max(below / 2, subtree[h]);
+    if (span < best) {
+      best = span;
+      best_cuts = cut.size();
+    }
+    frontier.pop();
+    cut.push_back(h);
+    top += work[h] >= kSharedWork ? work[h] / 2 : work[h];
+    below -= work[h];
+    for (int c : children[h]) frontier.push(c);
+  }
+  if (best_cuts == 0 && best >= total) return;
+  std::vector<int> owner(ns, -1);   // 0, 1: a thread's subtree; 2: the top
+  for (size_t k = 0; k < best_cuts; ++k) owner[cut[k]] = 2;
+  std::vector<int> tops;
+  for (int s : roots)
+    if (owner[s] != 2) tops.push_back(s);
+  for (size_t k = 0; k < best_cuts; ++k)
+    for (int c : children[cut[k]])
+      if (owner[c] != 2) tops.push_back(c);
+  std::sort(tops.begin(), tops.end(), heavier);   // dealt heaviest first, each to the lighter thread
+  double load[2] = {0.0, 0.0};
+  for (int s : tops) {
+    const int bin = load[1] < load[0] ? 1 : 0;
+    load[bin] += subtree[s];
+    owner[s] = bin;
+  }
+  for (int s = ns - 1; s >= 0; --s)
+    if (owner[s] < 0) owner[s] = owner[parent_super[s]];
+  for (int s = 0; s < ns; ++s) {
+    if (owner[s] < 2) {
+      subtrees_[owner[s]].push_back(s);
+      continue;
+    }
+    top_.push_back(s);
+    if (work[s] < kSharedWork) continue;
+    // the second thread's updates start at the panel column that halves the rows below the columns
+    split_[s] = 1;
+    const long width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
+    const double half = (static_cast<double>(width) * rows - width * (width - 1) / 2.0) / 2;
+    double sum = 0.0;
+    int c = 0;
+    while (c < width && sum + (rows - c) <= half) sum += rows - c++;
+    split_column_[s] = c;
+  }
+}
+
+// Zeroes the panel of s and adds its columns of A; the thread's map then gives the panel row of
+// each row of s.
+void SupernodalLDLT::assemble(int s, const std::vector<double>& cx, Scratch& scratch) const {
+  const int width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
+  for (int k = 0; k < rows; ++k) scratch.map[row_index_[row_start_[s] + k]] = k;
+  double* panel = values_.get() + value_start_[s];
+  std::fill(panel, panel + static_cast<long>(rows) * width, 0.0);
+  for (int k = entry_start_[s]; k < entry_start_[s + 1]; ++k) panel[entry_offset_[k]] += cx[entry_[k]];
+}
+
+// Subtracts from the panel of s the columns j0 .. j1 of update k: rows R of its descendant d from
+// update_from_[k] on, of which the first k1 are columns of s, give (L_d D_d L_d^T)[R, R[j0..j1)].
+// The panel rows come from map, that of the thread that assembled s.
+void SupernodalLDLT::update(int k, int j0, int j1, double* panel, int rows_s, const int* map, Scratch& scratch) {
+  const int d = update_[k], p = update_from_[k];
   const int rows_d = row_start_[d + 1] - row_start_[d], width_d = first_[d + 1] - first_[d];
   const int* row = row_index_.data() + row_start_[d];
   const double* l = values_.get() + value_start_[d];
   const double* dd = d_.data() + first_[d];
-  const int p = cursor_[d], last_s = first_[s + 1] - 1;
-  int q = p;
-  while (q < rows_d && row[q] <= last_s) ++q;
-  const int k1 = q - p, k2 = rows_d - p;
-  relative_.resize(k2);
-  for (int ii = 0; ii < k2; ++ii) relative_[ii] = map_[row[p + ii]];
-  const int* rel = relative_.data();
-  if (static_cast<long>(k1) * k2 * width_d < kGemmMin) {
+  const int k2 = rows_d - p;
+  scratch.relative.resize(k2);
+  for (int ii = j0; ii < k2; ++ii) scratch.relative[ii] = map[row[p + ii]];
+  const int* rel = scratch.relative.data();
+  if (static_cast<long>(j1 - j0) * (k2 - j0) * width_d < kGemmMin) {
     // column jj of the update, accumulated over d's columns in contiguous sweeps
-    product_.resize(k2);
-    double* c = product_.data();
-    for (int jj = 0; jj < k1; ++jj) {
+    scratch.product.resize(k2);
+    double* c = scratch.product.data();
+    for (int jj = j0; jj < j1; ++jj) {
       std::fill(c + jj, c + k2, 0.0);
       for (int t = 0; t < width_d; ++t) {
         const double* lt = l + p + static_cast<long>(t) * rows_d;
@@ -181,27 +337,48 @@ void SupernodalLDLT::update(int d, int s, double* panel, int rows_s) {
       double* col = panel + static_cast<long>(rel[jj]) * rows_s;
       for (int ii = jj; ii < k2; ++ii) col[rel[ii]] -= c[ii];
     }
-  } else {
-    // W = L_d[R[0..k1), :] D_d, then C = L_d[R, :] W^T by one dgemm, scattered into the panel
-    scaled_.resize(static_cast<size_t>(k1) * width_d);
-    for (int t = 0; t < width_d; ++t)
-      for (int jj = 0; jj < k1; ++jj)
-        scaled_[jj + static_cast<size_t>(t) * k1] = l[p + jj + static_cast<long>(t) * rows_d] * dd[t];
-    product_.resize(static_cast<size_t>(k2) * k1);
-    cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, k2, k1, width_d, 1.0, l + p, rows_d, scaled_.data(), k1,
-                0.0, product_.data(), k2);
-    for (int jj = 0; jj < k1; ++jj) {
-      double* col = panel + static_cast<long>(rel[jj]) * rows_s;
-      const double* c = product_.data() + static_cast<size_t>(jj) * k2;
-      for (int ii = jj; ii < k2; ++ii) col[rel[ii]] -= c[ii];
+    return;
+  }
+  // W = L_d[R[j0..j1), :] D_d, then C = L_d[R[j0..), :] W^T by one dgemm, scattered into the panel
+  const int m = k2 - j0, w = j1 - j0;
+  scratch.scaled.resize(static_cast<size_t>(w) * width_d);
+  for (int t = 0; t < width_d; ++t)
+    for (int jj = 0; jj < w; ++jj)
+      scratch.scaled[jj + static_cast<size_t>(t) * w] = l[p + j0 + jj + static_cast<long>(t) * rows_d] * dd[t];
+  scratch.product.resize(static_cast<size_t>(m) * w);
+  blas_->dgemm(CblasColMajor, CblasNoTrans, CblasTrans, m, w, width_d, 1.0, l + p + j0, rows_d,
+              scratch.scaled.data(), w, 0.0, scratch.product.data(), m);
+  for (int jj = j0; jj < j1; ++jj) {
+    double* col = panel + static_cast<long>(rel[jj]) * rows_s;
+    const double* c = scratch.product.data() + static_cast<size_t>(jj - j0) * m - j0;
+    for (int ii = jj; ii < k2; ++ii) col[rel[ii]] -= c[ii];
+  }
+}
+
+// The updates of s into its panel: all of them, or for a shared supernode the columns of one
+// part (0: the panel columns before split_column_, 1: the rest).
+void SupernodalLDLT::updates(int s, int part, double* panel, const int* map, Scratch& scratch) {
+  const int rows_s = row_start_[s + 1] - row_start_[s];
+  for (int k = update_start_[s]; k < update_start_[s + 1]; ++k) {
+    const int d = update_[k], p = update_from_[k], k1 = update_to_[k] - p;
+    int j0 = 0, j1 = k1;
+    if (part >= 0) {
+      const int* row = row_index_.data() + row_start_[d] + p;
+      const int cut = static_cast<int>(std::lower_bound(row, row + k1, first_[s] + split_column_[s]) - row);
+      (part == 0 ? j1 : j0) = cut;
     }
+    if (j0 < j1) update(k, j0, j1, panel, rows_s, map, scratch);
   }
-  cursor_[d] = q;
-  if (q < rows_d) {
-    const int t = super_[row[q]];
-    next_[d] = head_[t];
-    head_[t] = d;
-  }
+}
+
+// One supernode by one thread: assembly, updates, panel.  Returns the column of its first zero
+// or non-finite pivot, or -1.
+int SupernodalLDLT::factor_node(int s, const std::vector<double>& cx, Scratch& scratch) {
+  assemble(s, cx, scratch);
+  double* panel = values_.get() + value_start_[s];
+  updates(s, -1, panel, scratch.map.data(), scratch);
+  const int bad = factor_panel(s, panel, scratch);
+  return bad >= 0 ? first_[s] + bad : -1;
 }
 
 // LDL^T of the panel of s without pivoting, kBlock columns at a time.  A block's diagonal part is
@@ -210,8 +387,9 @@ void SupernodalLDLT::update(int d, int s, double* panel, int rows_s) {
 // height.  The rest of the panel is then updated by products, one block column at a time (which
 // leaves only the block-diagonal corners of the upper triangle computed in vain).  Returns the
 // panel column of the first zero or non-finite pivot, or -1.
-int SupernodalLDLT::factor_panel(int s, double* panel) {
+int SupernodalLDLT::factor_panel(int s, double* panel, Scratch& scratch) {
   const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
+  std::vector<double>& scaled = scratch.scaled;
   for (int k0 = 0; k0 < width; k0 += kBlock) {
     const int kb = std::min(kBlock, width - k0), end = k0 + kb, rest = width - end;
     const bool tall = rows - end >= kTall;
@@ -230,13 +408,13 @@ int SupernodalLDLT::factor_panel(int s, double* panel) {
     }
     double* below = panel + end + static_cast<long>(k0) * rows;
     if (tall)
-      cblas_dtrsm(CblasColMajor, CblasRight, CblasLower, CblasTrans, CblasUnit, rows - end, kb, 1.0,
+      blas_->dtrsm(CblasColMajor, CblasRight, CblasLower, CblasTrans, CblasUnit, rows - end, kb, 1.0,
                   panel + k0 + static_cast<long>(k0) * rows, rows, below, rows);
     // W = (L D)[rows of the rest, block]
-    scaled_.resize(static_cast<size_t>(rest) * kb);
+    scaled.resize(static_cast<size_t>(rest) * kb);
     for (int t = 0; t < kb; ++t) {
       const double dt = tall ? 1.0 : d_[f + k0 + t];
-      for (int r = 0; r < rest; ++r) scaled_[r + static_cast<size_t>(t) * rest] = below[r + static_cast<long>(t) * rows] * dt;
+      for (int r = 0; r < rest; ++r) scaled[r + static_cast<size_t>(t) * rest] = below[r + static_cast<long>(t) * rows] * dt;
     }
     if (tall)
       for (int t = 0; t < kb; ++t) {
@@ -245,38 +423,154 @@ int SupernodalLDLT::factor_panel(int s, double* panel) {
       }
     for (int c0 = end; c0 < width; c0 += kBlock) {
       const int cw = std::min(kBlock, width - c0);
-      cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows - c0, cw, kb, -1.0,
-                  panel + c0 + static_cast<long>(k0) * rows, rows, scaled_.data() + (c0 - end), rest, 1.0,
+      blas_->dgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows - c0, cw, kb, -1.0,
+                  panel + c0 + static_cast<long>(k0) * rows, rows, scaled.data() + (c0 - end), rest, 1.0,
                   panel + c0 + static_cast<long>(c0) * rows, rows);
     }
   }
   return -1;
 }
 
-int SupernodalLDLT::factor(const std::vector<double>& cx) {
-  const int ns = static_cast<int>(first_.size()) - 1;
-  std::fill(head_.begin(), head_.end(), -1);
-  for (int s = 0; s < ns; ++s) {
-    const int width = first_[s + 1] - first_[s], rows = row_start_[s + 1] - row_start_[s];
-    for (int k = 0; k < rows; ++k) map_[row_index_[row_start_[s] + k]] = k;
-    double* panel = values_.get() + value_start_[s];
-    std::fill(panel, panel + static_cast<long>(rows) * width, 0.0);
-    for (int k = entry_start_[s]; k < entry_start_[s + 1]; ++k) panel[entry_offset_[k]] += cx[entry_[k]];
-    for (int d = head_[s], after; d >= 0; d = after) {
-      after = next_[d];
-      update(d, s, panel, rows);
+// The two threads of a factorization: a barrier, and the first column whose pivot failed (n
+// while none has), which only decreases.
+class SupernodalLDLT::Team {
+ public:
+  Team(int threads, int n) : threads_(threads), bad_(n) {}
+  int threads() const { return threads_; }
+  // Both threads wait here until the other arrives (a no-op for one thread).
+  void meet() {
+    if (threads_ < 2) return;
+    const int round = round_.load(std::memory_order_acquire);
+    if (arrived_.fetch_add(1, std::memory_order_acq_rel) == 1) {
+      arrived_.store(0, std::memory_order_relaxed);
+      round_.fetch_add(1, std::memory_order_release);
+      return;
     }
-    head_[s] = -1;
-    const int bad = factor_panel(s, panel);
-    if (bad >= 0) return first_[s] + bad;
-    if (rows > width) {
-      cursor_[s] = width;
-      const int t = super_[row_index_[row_start_[s] + width]];
-      next_[s] = head_[t];
-      head_[t] = s;
+    for (int spins = 0; round_.load(std::memory_order_acquire) == round; ++spins)
+      if (spins > 256) std::this_thread::yield();
+  }
+  int bad() const { return bad_.load(std::memory_order_acquire); }
+  void failed(int column) {
+    int now = bad_.load(std::memory_order_relaxed);
+    while (column < now && !bad_.compare_exchange_weak(now, column, std::memory_order_acq_rel)) {
     }
   }
-  return n_;
+
+ private:
+  const int threads_;
+  std::atomic<int> bad_;
+  std::atomic<int> arrived_{0}, round_{0};
+};
+
+// A shared supernode, by thread me of the team (with one thread, that thread does both parts in
+// turn): the first thread assembles the panel; each thread subtracts the updates of its columns;
+// then, per block of the panel, the first thread factorizes the diagonal block, each thread
+// finds half of the rows below it, and the threads take turns at the block columns to its right.
+// Returns the column of its first failed pivot, or -1 (for every thread of the team).
+int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& team, int me) {
+  const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
+  const bool alone = team.threads() < 2;
+  double* panel = values_.get() + value_start_[s];
+  if (me == 0) assemble(s, cx, scratch_[0]);
+  team.meet();
+  for (int part = 0; part < 2; ++part)
+    if (alone || part == me) updates(s, part, panel, scratch_[0].map.data(), scratch_[me]);
+  team.meet();
+  std::vector<double>& scaled = scratch_[0].scaled;
+  for (int k0 = 0; k0 < width; k0 += kBlock) {
+    const int kb = std::min(kBlock, width - k0), end = k0 + kb, rest = width - end;
+    const bool tall = rows - end >= kTall;
+    const int limit = tall ? end : rows;
+    if (me == 0) {
+      for (int j = k0; j < end; ++j) {
+        double* cj = panel + static_cast<long>(j) * rows;
+        const double dj = cj[j];
+        if (dj == 0.0 || !std::isfinite(dj)) {
+          team.failed(f + j);
+          break;
+        }
+        d_[f + j] = dj;
+        for (int c = j + 1; c < end; ++c) {
+          const double t = cj[c] / dj;
+          double* cc = panel + static_cast<long>(c) * rows;
+          for (int i = c; i < limit; ++i) cc[i] -= cj[i] * t;
+        }
+        for (int i = j + 1; i < limit; ++i) cj[i] /= dj;
+      }
+      scaled.resize(static_cast<size_t>(rest) * kb);
+    }
+    team.meet();
+    if (team.bad() < f + width) return team.bad() - f;
+    double* below = panel + end + static_cast<long>(k0) * rows;
+    const int height = rows - end, half = height / 2;
+    for (int part = 0; part < 2; ++part) {
+      if (!alone && part != me) continue;
+      const int r0 = part == 0 ? 0 : half, r1 = part == 0 ? half : height;
+      if (r0 == r1) continue;
+      if (tall)
+        blas_->dtrsm(CblasColMajor, CblasRight, CblasLower, CblasTrans, CblasUnit, r1 - r0, kb, 1.0,
+                    panel + k0 + static_cast<long>(k0) * rows, rows, below + r0, rows);
+      for (int t = 0; t < kb; ++t) {
+        const double dt = tall ? 1.0 : d_[f + k0 + t];
+        for (int r = r0; r < std::min(r1, rest); ++r)
+          scaled[r + static_cast<size_t>(t) * rest] = below[r + static_cast<long>(t) * rows] * dt;
+      }
+      if (tall)
+        for (int t = 0; t < kb; ++t) {
+          const double dt = d_[f + k0 + t];
+          for (int i = r0; i < r1; ++i) below[i + static_cast<long>(t) * rows] /= dt;
+        }
+    }
+    team.meet();
+    int turn = 0;
+    for (int c0 = end; c0 < width; c0 += kBlock, ++turn) {
+      if (!alone && turn % 2 != me) continue;
+      const int cw = std::min(kBlock, width - c0);
+      blas_->dgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows - c0, cw, kb, -1.0,
+                  panel + c0 + static_cast<long>(k0) * rows, rows, scaled.data() + (c0 - end), rest, 1.0,
+                  panel + c0 + static_cast<long>(c0) * rows, rows);
+    }
+    team.meet();
+  }
+  return -1;
+}
+
+int SupernodalLDLT::factor(const std::vector<double>& cx) {
+  const int ns = supernodes();
+  if (threads_ < 2 || top_.empty()) {
+    Team team(1, n_);
+    for (int s = 0; s < ns; ++s) {
+      const int bad = split_[s] ? factor_shared(s, cx, team, 0) : factor_node(s, cx, scratch_[0]);
+      if (bad >= 0) return split_[s] ? first_[s] + bad : bad;
+    }
+    return n_;
+  }
+  Team team(2, n_);
+  const auto run = [&](int me) {
+    for (int s : subtrees_[me]) {
+      if (first_[s] > team.bad()) break;
+      const int bad = factor_node(s, cx, scratch_[me]);
+      if (bad >= 0) {
+        team.failed(bad);
+        break;
+      }
+    }
+    team.meet();
+    for (int s : top_) {
+      if (split_[s]) {
+        team.meet();
+        if (first_[s] > team.bad()) break;
+        if (factor_shared(s, cx, team, me) >= 0) break;
+      } else if (me == 0 && first_[s] < team.bad()) {
+        const int bad = factor_node(s, cx, scratch_[0]);
+        if (bad >= 0) team.failed(bad);
+      }
+    }
+  };
+  std::thread second(run, 1);
+  run(0);
+  second.join();
+  return team.bad();
 }
 
 // L y = b, y := D^-1 y, then L^T x = y, a panel at a time: its triangle in place, its rows below
@@ -298,10 +592,10 @@ void SupernodalLDLT::solve(double* x) const {
       }
       continue;
     }
-    cblas_dtrsv(CblasColMajor, CblasLower, CblasNoTrans, CblasUnit, width, panel, rows, x + f, 1);
+    blas_->dtrsv(CblasColMajor, CblasLower, CblasNoTrans, CblasUnit, width, panel, rows, x + f, 1);
     if (rows == width) continue;
     below.resize(rows - width);
-    cblas_dgemv(CblasColMajor, CblasNoTrans, rows - width, width, 1.0, panel + width, rows, x + f, 1, 0.0,
+    blas_->dgemv(CblasColMajor, CblasNoTrans, rows - width, width, 1.0, panel + width, rows, x + f, 1, 0.0,
                 below.data(), 1);
     for (int i = width; i < rows; ++i) x[row[i]] -= below[i - width];
   }
@@ -322,10 +616,10 @@ void SupernodalLDLT::solve(double* x) const {
     if (rows > width) {
       below.resize(rows - width);
       for (int i = width; i < rows; ++i) below[i - width] = x[row[i]];
-      cblas_dgemv(CblasColMajor, CblasTrans, rows - width, width, -1.0, panel + width, rows, below.data(), 1, 1.0,
+      blas_->dgemv(CblasColMajor, CblasTrans, rows - width, width, -1.0, panel + width, rows, below.data(), 1, 1.0,
                   x + f, 1);
     }
-    cblas_dtrsv(CblasColMajor, CblasLower, CblasTrans, CblasUnit, width, panel, rows, x + f, 1);
+    blas_->dtrsv(CblasColMajor, CblasLower, CblasTrans, CblasUnit, width, panel, rows, x + f, 1);
   }
 }
 

@@ -247,6 +247,53 @@ def test_wide_supernodes_match_numpy(ldltcheck, ordering):
     assert np.linalg.norm(A @ x - b) <= 1e-12 * np.linalg.norm(b)
 
 
+def matrix_lines(A, rng, b):
+    rows, cols, vals = triplets(A, rng)
+    return ([f"{len(A)} {len(rows)}"] + [f"{int(r)} {int(c)} {float(v)!r}" for r, c, v in zip(rows, cols, vals)]
+            + [repr(float(x)) for x in b])
+
+
+def on_threads(exe, lines, threads, ordering):
+    """ldltcheck's output and the threads each matrix ran on, the supernodal kernel asked for ``threads``."""
+    out = subprocess.run([str(exe), ordering, "supernodal", str(threads)], input="\n".join(lines) + "\n",
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout, [int(line.split()[2]) for line in out.stderr.splitlines()]
+
+
+def cancelling_pair():
+    """Two unknowns whose second pivot cancels exactly ([[1, 1], [1, 1]]): a matrix of its own
+    elimination subtree that is singular in any order."""
+    return np.ones((2, 2))
+
+
+@pytest.mark.parametrize("ordering", ["amd", "metis"])
+def test_two_threads_factorize_exactly_as_one(ldltcheck, ordering):
+    """Sixteen dense blocks on a dense border: the blocks are subtrees the two threads deal out
+    between them, the border a supernode whose updates and panel they share.  Every digit of the
+    solution is the one thread's (each entry is computed by the same operations in the same
+    order), and both match numpy; with singular pieces in two subtrees, both threads report the
+    same first failed pivot."""
+    rng = np.random.default_rng(13)
+    A = block_arrow(rng, blocks=16, size=40, border=160)
+    b = rng.normal(size=len(A))
+    lines = matrix_lines(A, rng, b)
+    (one, used_one), (two, used_two) = (on_threads(ldltcheck, lines, t, ordering) for t in (1, 2))
+    assert used_one == [1] and used_two == [2]
+    assert one == two
+    words = one.split()
+    assert words[0] == "ok" and int(words[1]) == int(np.sum(np.linalg.eigvalsh(A) < 0))
+    assert np.linalg.norm(A @ solution(words) - b) <= 1e-12 * np.linalg.norm(b)
+
+    n = len(A)
+    singular = np.zeros((n + 4, n + 4))
+    singular[:n, :n] = A
+    singular[n:n + 2, n:n + 2] = singular[n + 2:, n + 2:] = cancelling_pair()
+    lines = matrix_lines(singular, rng, np.ones(n + 4))
+    (one, _), (two, used) = (on_threads(ldltcheck, lines, t, ordering) for t in (1, 2))
+    assert one.split()[0] == "singular" and one == two and used == [2]
+
+
 def test_automatic_kernel_is_supernodal_on_dense_blocks(ldltcheck):
     """Blocks that make a factorization of 2e7 multiply-adds get the supernodal kernel."""
     rng = np.random.default_rng(12)

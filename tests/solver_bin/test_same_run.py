@@ -76,3 +76,21 @@ def test_ldlt_orders_give_the_same_run_every_time(driver, crossing_20_all_pairs,
     assert summaries[0][0][2] == ordering
     assert TABLE_ROW.findall(runs[0]) == TABLE_ROW.findall(runs[1])
     assert len(TABLE_ROW.findall(runs[0])) == 6
+
+
+@pytest.mark.parametrize("ordering", ["amd", "metis"])
+def test_ldlt_on_two_threads_takes_the_run_of_one(driver, crossing_20_all_pairs, tmp_path, ordering):
+    """``ldlt_threads=2`` changes who computes each entry of the factor, not how: the same
+    iterations, digit for digit, as on one thread."""
+    runs, threads = [], []
+    for k in (1, 2):
+        stats = tmp_path / f"threads{k}.json"
+        r = run(driver, crossing_20_all_pairs, "linear_solver=ldlt", f"ldlt_ordering={ordering}", f"ldlt_threads={k}",
+                "max_iter=5", "sb=yes", "-o", str(tmp_path / f"threads{k}.sol"), f"--stats={stats}", timeout=600)
+        assert r.returncode == 0, r.stderr
+        runs.append(r.stdout)
+        threads.append(json.loads(stats.read_text())["ldlt_threads"])
+    assert threads == [1, 2]
+    assert SUMMARY.findall(runs[0]) == SUMMARY.findall(runs[1])
+    assert TABLE_ROW.findall(runs[0]) == TABLE_ROW.findall(runs[1])
+    assert len(TABLE_ROW.findall(runs[0])) == 6
