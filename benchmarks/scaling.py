@@ -9,7 +9,7 @@ in the default setting (avoidance in rounds, certified; evaluation points refine
 
 Rings start from potential fields by default (``--ring-initial``): their straight lines all meet
 at the centre at the same time. Crossing traffic starts from straight lines. Per case: variables
-and constraints of the final NLP, rounds, interval pairs in the NLP / certified outside it / uncertified, iterations (all rounds), Ipopt seconds, the KKT systems' share of them
+and constraints of the final NLP, rounds, interval pairs in the NLP / certified outside it / uncertified, iterations (all rounds), Ipopt's CPU seconds (both threads' with ``ldlt`` on two), the KKT systems' share of them
 (factorizations and back-solves, from Ipopt's timing statistics, ``print_timing_statistics=yes``),
 pipeline seconds (build + write + solve + read over all rounds), wall seconds of the whole case, the ``read`` stage's share of the
 pipeline, and the separation ratios on the straight segments and on the flown polynomials. Under each

@@ -537,7 +537,7 @@ int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& te
 
 int SupernodalLDLT::factor(const std::vector<double>& cx) {
   const int ns = supernodes();
-  if (threads_ < 2 || top_.empty()) {
+  if (threads_used() < 2) {
     Team team(1, n_);
     for (int s = 0; s < ns; ++s) {
       const int bad = split_[s] ? factor_shared(s, cx, team, 0) : factor_node(s, cx, scratch_[0]);

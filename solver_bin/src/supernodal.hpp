@@ -49,7 +49,7 @@ class SupernodalLDLT {
   // Two threads need a BLAS that both may call at once (thread_safe_blas); without one, one thread.
   void set_threads(int threads);
   // Threads the factorization of this analysis runs on: 2 when asked and the work is worth it.
-  int threads_used() const { return threads_ == 2 && !top_.empty() ? 2 : 1; }
+  int threads_used() const { return threads_ == 2 && (!subtrees_[1].empty() || !top_.empty()) ? 2 : 1; }
   // The pivots D of the last factorization.
   const std::vector<double>& pivots() const { return d_; }
   // Solves L D L^T x = b in place (in the analysed order), after a factor() that returned n.
