@@ -371,66 +371,6 @@ void SupernodalLDLT::updates(int s, int part, double* panel, const int* map, Scr
   }
 }
 
-// One supernode by one thread: assembly, updates, panel.  Returns the column of its first zero
-// or non-finite pivot, or -1.
-int SupernodalLDLT::factor_node(int s, const std::vector<double>& cx, Scratch& scratch) {
-  assemble(s, cx, scratch);
-  double* panel = values_.get() + value_start_[s];
-  updates(s, -1, panel, scratch.map.data(), scratch);
-  const int bad = factor_panel(s, panel, scratch);
-  return bad >= 0 ? first_[s] + bad : -1;
-}
-
-// LDL^T of the panel of s without pivoting, kBlock columns at a time.  A block's diagonal part is
-// factorized by rank-1 updates; when many rows lie below it, those rows are then found by one
-// triangular solve (they hold L D until scaled), else the rank-1 updates run down the whole
-// height.  The rest of the panel is then updated by products, one block column at a time (which
-// leaves only the block-diagonal corners of the upper triangle computed in vain).  Returns the
-// panel column of the first zero or non-finite pivot, or -1.
-int SupernodalLDLT::factor_panel(int s, double* panel, Scratch& scratch) {
-  const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
-  std::vector<double>& scaled = scratch.scaled;
-  for (int k0 = 0; k0 < width; k0 += kBlock) {
-    const int kb = std::min(kBlock, width - k0), end = k0 + kb, rest = width - end;
-    const bool tall = rows - end >= kTall;
-    const int limit = tall ? end : rows;
-    for (int j = k0; j < end; ++j) {
-      double* cj = panel + static_cast<long>(j) * rows;
-      const double dj = cj[j];
-      if (dj == 0.0 || !std::isfinite(dj)) return j;
-      d_[f + j] = dj;
-      for (int c = j + 1; c < end; ++c) {
-        const double t = cj[c] / dj;
-        double* cc = panel + static_cast<long>(c) * rows;
-        for (int i = c; i < limit; ++i) cc[i] -= cj[i] * t;
-      }
-      for (int i = j + 1; i < limit; ++i) cj[i] /= dj;
-    }
-    double* below = panel + end + static_cast<long>(k0) * rows;
-    if (tall)
-      blas_->dtrsm(CblasColMajor, CblasRight, CblasLower, CblasTrans, CblasUnit, rows - end, kb, 1.0,
-                  panel + k0 + static_cast<long>(k0) * rows, rows, below, rows);
-    // W = (L D)[rows of the rest, block]
-    scaled.resize(static_cast<size_t>(rest) * kb);
-    for (int t = 0; t < kb; ++t) {
-      const double dt = tall ? 1.0 : d_[f + k0 + t];
-      for (int r = 0; r < rest; ++r) scaled[r + static_cast<size_t>(t) * rest] = below[r + static_cast<long>(t) * rows] * dt;
-    }
-    if (tall)
-      for (int t = 0; t < kb; ++t) {
-        const double dt = d_[f + k0 + t];
-        for (int i = 0; i < rows - end; ++i) below[i + static_cast<long>(t) * rows] /= dt;
-      }
-    for (int c0 = end; c0 < width; c0 += kBlock) {
-      const int cw = std::min(kBlock, width - c0);
-      blas_->dgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows - c0, cw, kb, -1.0,
-                  panel + c0 + static_cast<long>(k0) * rows, rows, scaled.data() + (c0 - end), rest, 1.0,
-                  panel + c0 + static_cast<long>(c0) * rows, rows);
-    }
-  }
-  return -1;
-}
-
 // The two threads of a factorization: a barrier, and the first column whose pivot failed (n
 // while none has), which only decreases.
 class SupernodalLDLT::Team {
@@ -462,21 +402,30 @@ class SupernodalLDLT::Team {
   std::atomic<int> arrived_{0}, round_{0};
 };
 
-// A shared supernode, by thread me of the team (with one thread, that thread does both parts in
-// turn): the first thread assembles the panel; each thread subtracts the updates of its columns;
-// then, per block of the panel, the first thread factorizes the diagonal block, each thread
-// finds half of the rows below it, and the threads take turns at the block columns to its right.
-// Returns the column of its first failed pivot, or -1 (for every thread of the team).
-int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& team, int me) {
+// One supernode by one thread: assembly, updates, panel.  Returns the column of its first zero
+// or non-finite pivot, or -1.
+int SupernodalLDLT::factor_node(int s, const std::vector<double>& cx, Scratch& scratch) {
+  assemble(s, cx, scratch);
+  double* panel = values_.get() + value_start_[s];
+  updates(s, -1, panel, scratch.map.data(), scratch);
+  Team alone(1, n_);
+  const int bad = factor_panel(s, panel, alone, 0, scratch.scaled);
+  return bad >= 0 ? first_[s] + bad : -1;
+}
+
+// LDL^T of the panel of s without pivoting, kBlock columns at a time, by thread me of team (with
+// one thread, that thread does every part in turn).  The first thread factorizes a block's
+// diagonal part by rank-1 updates; when many rows lie below it, those rows are then found by a
+// triangular solve (they hold L D until scaled), else the rank-1 updates run down the whole
+// height.  The rows below are taken in one part, or in two for a shared supernode.  The rest of
+// the panel is then updated by products, one block column at a time (which leaves only the
+// block-diagonal corners of the upper triangle computed in vain), the threads taking turns.
+// scaled holds W = (L D)[rows of the rest, block], shared by the threads.  Returns the panel column
+// of the first zero or non-finite pivot, or -1 (for every thread of the team).
+int SupernodalLDLT::factor_panel(int s, double* panel, Team& team, int me, std::vector<double>& scaled) {
   const int f = first_[s], width = first_[s + 1] - f, rows = row_start_[s + 1] - row_start_[s];
   const bool alone = team.threads() < 2;
-  double* panel = values_.get() + value_start_[s];
-  if (me == 0) assemble(s, cx, scratch_[0]);
-  team.meet();
-  for (int part = 0; part < 2; ++part)
-    if (alone || part == me) updates(s, part, panel, scratch_[0].map.data(), scratch_[me]);
-  team.meet();
-  std::vector<double>& scaled = scratch_[0].scaled;
+  const int parts = split_[s] ? 2 : 1;
   for (int k0 = 0; k0 < width; k0 += kBlock) {
     const int kb = std::min(kBlock, width - k0), end = k0 + kb, rest = width - end;
     const bool tall = rows - end >= kTall;
@@ -502,14 +451,14 @@ int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& te
     team.meet();
     if (team.bad() < f + width) return team.bad() - f;
     double* below = panel + end + static_cast<long>(k0) * rows;
-    const int height = rows - end, half = height / 2;
-    for (int part = 0; part < 2; ++part) {
+    const int height = rows - end, cut = parts == 2 ? height / 2 : height;
+    for (int part = 0; part < parts; ++part) {
       if (!alone && part != me) continue;
-      const int r0 = part == 0 ? 0 : half, r1 = part == 0 ? half : height;
+      const int r0 = part == 0 ? 0 : cut, r1 = part == 0 ? cut : height;
       if (r0 == r1) continue;
       if (tall)
         blas_->dtrsm(CblasColMajor, CblasRight, CblasLower, CblasTrans, CblasUnit, r1 - r0, kb, 1.0,
-                    panel + k0 + static_cast<long>(k0) * rows, rows, below + r0, rows);
+                     panel + k0 + static_cast<long>(k0) * rows, rows, below + r0, rows);
       for (int t = 0; t < kb; ++t) {
         const double dt = tall ? 1.0 : d_[f + k0 + t];
         for (int r = r0; r < std::min(r1, rest); ++r)
@@ -527,12 +476,27 @@ int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& te
       if (!alone && turn % 2 != me) continue;
       const int cw = std::min(kBlock, width - c0);
       blas_->dgemm(CblasColMajor, CblasNoTrans, CblasTrans, rows - c0, cw, kb, -1.0,
-                  panel + c0 + static_cast<long>(k0) * rows, rows, scaled.data() + (c0 - end), rest, 1.0,
-                  panel + c0 + static_cast<long>(c0) * rows, rows);
+                   panel + c0 + static_cast<long>(k0) * rows, rows, scaled.data() + (c0 - end), rest, 1.0,
+                   panel + c0 + static_cast<long>(c0) * rows, rows);
     }
     team.meet();
   }
   return -1;
+}
+
+// A shared supernode, by thread me of the team (with one thread, that thread does both parts in
+// turn): the first thread assembles the panel, each thread subtracts the updates of its columns,
+// then both factorize the panel.  Returns the column of its first failed pivot, or -1 (for every
+// thread of the team).
+int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& team, int me) {
+  const bool alone = team.threads() < 2;
+  double* panel = values_.get() + value_start_[s];
+  if (me == 0) assemble(s, cx, scratch_[0]);
+  team.meet();
+  for (int part = 0; part < 2; ++part)
+    if (alone || part == me) updates(s, part, panel, scratch_[0].map.data(), scratch_[me]);
+  team.meet();
+  return factor_panel(s, panel, team, me, scratch_[0].scaled);
 }
 
 int SupernodalLDLT::factor(const std::vector<double>& cx) {

@@ -72,7 +72,7 @@ class SupernodalLDLT {
   void update(int k, int j0, int j1, double* panel, int rows_s, const int* map, Scratch& scratch);
   void updates(int s, int part, double* panel, const int* map, Scratch& scratch);
   int factor_node(int s, const std::vector<double>& cx, Scratch& scratch);
-  int factor_panel(int s, double* panel, Scratch& scratch);
+  int factor_panel(int s, double* panel, Team& team, int me, std::vector<double>& scaled);
   int factor_shared(int s, const std::vector<double>& cx, Team& team, int me);
 
   int n_ = 0;
