@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <queue>
+#include <system_error>
 #include <thread>
 
 
@@ -499,16 +500,18 @@ int SupernodalLDLT::factor_shared(int s, const std::vector<double>& cx, Team& te
   return factor_panel(s, panel, team, me, scratch_[0].scaled);
 }
 
-int SupernodalLDLT::factor(const std::vector<double>& cx) {
-  const int ns = supernodes();
-  if (threads_used() < 2) {
-    Team team(1, n_);
-    for (int s = 0; s < ns; ++s) {
-      const int bad = split_[s] ? factor_shared(s, cx, team, 0) : factor_node(s, cx, scratch_[0]);
-      if (bad >= 0) return split_[s] ? first_[s] + bad : bad;
-    }
-    return n_;
+// Every supernode in order, on the calling thread.
+int SupernodalLDLT::factor_alone(const std::vector<double>& cx) {
+  Team team(1, n_);
+  for (int s = 0; s < supernodes(); ++s) {
+    const int bad = split_[s] ? factor_shared(s, cx, team, 0) : factor_node(s, cx, scratch_[0]);
+    if (bad >= 0) return split_[s] ? first_[s] + bad : bad;
   }
+  return n_;
+}
+
+int SupernodalLDLT::factor(const std::vector<double>& cx) {
+  if (threads_used() < 2) return factor_alone(cx);
   Team team(2, n_);
   const auto run = [&](int me) {
     for (int s : subtrees_[me]) {
@@ -531,7 +534,12 @@ int SupernodalLDLT::factor(const std::vector<double>& cx) {
       }
     }
   };
-  std::thread second(run, 1);
+  std::thread second;
+  try {
+    second = std::thread(run, 1);
+  } catch (const std::system_error&) {   // no thread to be had (a thread limit, no memory for its stack)
+    return factor_alone(cx);
+  }
   run(0);
   second.join();
   return team.bad();

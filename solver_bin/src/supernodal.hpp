@@ -74,6 +74,7 @@ class SupernodalLDLT {
   int factor_node(int s, const std::vector<double>& cx, Scratch& scratch);
   int factor_panel(int s, double* panel, Team& team, int me, std::vector<double>& scaled);
   int factor_shared(int s, const std::vector<double>& cx, Team& team, int me);
+  int factor_alone(const std::vector<double>& cx);
 
   int n_ = 0;
   int threads_ = 1;
