@@ -22,8 +22,8 @@
 
 #include "IpIpoptApplication.hpp"
 #include "IpoptConfig.h"
-#include "console.hpp"
 #include "blas_threads.hpp"
+#include "console.hpp"
 #include "expr.hpp"
 #include "ma27_abi.hpp"
 #include "nl_reader.hpp"
