@@ -396,6 +396,17 @@ def test_a_factor_that_would_not_fit_is_reported_singular(ldltcheck):
     assert status == "ok" and int(entries) * 8 > (256 << 20) // 4   # L alone: a quarter of the tight limit
 
 
+def test_threads_other_than_one_or_two_are_refused(driver, ldltcheck, tmp_path):
+    nl = tmp_path / "hs071.nl"
+    nl.write_bytes((FIXTURES / "hs071.nl").read_bytes())
+    r = run(driver, nl, "linear_solver=ldlt", "ldlt_threads=3")
+    assert r.returncode == 1 and "ldlt_threads must be 1 or 2, got '3'" in r.stderr
+    assert not nl.with_suffix(".sol").exists()
+    out = subprocess.run([str(ldltcheck), "amd", "supernodal", "3"], input="1 1\n0 0 1.0\n1.0\n",
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "the threads are 1 or 2" in out.stderr
+
+
 def test_index_out_of_range_is_refused(ldltcheck):
     out = subprocess.run([str(ldltcheck)], input="2 1\n0 2 1.0\n1 1\n", capture_output=True, text=True)
     assert out.returncode == 2 and "out of range" in out.stderr
