@@ -29,6 +29,9 @@ constexpr int kRuizPasses = 1;
 constexpr int kMaxReorders = 20;
 constexpr int kMaxReordersLarge = 2;
 constexpr int kLargeRows = 20000;
+// A first order of a large pattern with zero diagonals is refused when its L has more than this
+// many times the entries of AMD's order of the pattern (choose_order).
+constexpr long kPairedFill = 8;
 
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
 // the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel saves.
@@ -103,10 +106,30 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
     }
   perm_.clear();
   amd_.clear();
+  plain_entries_ = -1;
   zero_diag_.assign(n, 0);
   reorders_ = 0;
   unmatched_ = 0;
   return true;
+}
+
+// AMD's order of the pattern (every diagonal taken as present), computed once per pattern.
+const std::vector<int>& SparseLDLT::pattern_amd() {
+  const int n = n_;
+  if (static_cast<int>(amd_.size()) != n) {
+    amd_.resize(n);
+    double control[AMD_CONTROL], info[AMD_INFO];
+    amd_defaults(control);
+    if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd_.data(), control, info) < AMD_OK)
+      for (int i = 0; i < n; ++i) amd_[i] = i;
+  }
+  return amd_;
+}
+
+// Entries of L in AMD's order of the pattern: the fill of the matrix with no zero diagonal.
+long SparseLDLT::plain_entries() {
+  if (plain_entries_ < 0) plain_entries_ = factor_entries_of(pattern_amd());
+  return plain_entries_;
 }
 
 // AMD order, adjusted for zero-diagonal nodes: such a node is eliminated right after a
@@ -118,14 +141,7 @@ bool SparseLDLT::set_pattern(int n, int nz, const int* row, const int* col) {
 // adjusts that same order.
 std::vector<int> SparseLDLT::amd_order(const std::vector<char>& zero_diag) {
   const int n = n_;
-  if (static_cast<int>(amd_.size()) != n) {
-    amd_.resize(n);
-    double control[AMD_CONTROL], info[AMD_INFO];
-    amd_defaults(control);
-    if (n > 0 && ::amd_order(n, adj_p_.data(), adj_i_.data(), amd_.data(), control, info) < AMD_OK)
-      for (int i = 0; i < n; ++i) amd_[i] = i;
-  }
-  const std::vector<int>& amd = amd_;
+  const std::vector<int>& amd = pattern_amd();
   std::vector<int> perm;
   std::vector<char> emitted(n, 0), waiting(n, 0), claimed(n, 0);
   std::vector<std::vector<int>> waiters(n);
@@ -321,23 +337,23 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 }
 
 // The first order of a pattern comes from the ordering asked for (from both, for automatic,
-// keeping the one with fewer entries in L; from AMD alone, for automatic, on a large matrix with
-// zero diagonals, see ldlt.hpp); a re-order stays with the kind of the first.  A
-// METIS re-order that would leave more zero-diagonal nodes without a partner is refused (the
-// order is kept): the matrix is then singular whatever the order, and each such node, placed
-// last, fills L.  An order whose L would not fit (factor_memory_budget) is refused too: a
-// re-order refused by its count of L keeps the previous order; a first order, or one refused
-// by the supernodal panels (counted after the symbolic phase), leaves the pattern without one
-// (perm_ empty), to be ordered afresh at the next factorization.
+// keeping the one with fewer entries in L; from AMD alone, for automatic, on a large matrix,
+// see ldlt.hpp); a re-order stays with the kind of the first.  A METIS re-order that would
+// leave more zero-diagonal nodes without a partner is refused (the order is kept): the matrix
+// is then singular whatever the order, and each such node, placed last, fills L.  A first order
+// of a large matrix that fills L more than kPairedFill times over (below) is refused, and so is
+// an order whose L would not fit (factor_memory_budget): a re-order refused by its count of L
+// keeps the previous order; a first order, or one refused by the supernodal panels (counted
+// after the symbolic phase), leaves the pattern without one (perm_ empty), to be ordered afresh
+// at the next factorization.
 bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   const Stopwatch watch(order_seconds_);
   std::vector<int> previous;
   previous.swap(perm_);
   const bool reorder = !previous.empty();
   if (!reorder) {
-    const bool lasting = n_ < kLargeRows || std::find(zero_diag.begin(), zero_diag.end(), 1) == zero_diag.end();
-    chosen_ = ordering_ == Ordering::metis || (ordering_ == Ordering::automatic && lasting) ? Ordering::metis
-                                                                                           : Ordering::amd;
+    chosen_ = ordering_ == Ordering::metis || (ordering_ == Ordering::automatic && n_ < kLargeRows) ? Ordering::metis
+                                                                                                   : Ordering::amd;
   }
   if (chosen_ == Ordering::metis) {
     int unmatched = 0;
@@ -364,6 +380,17 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
         entries = amd_entries;
       }
     }
+  }
+  // Zero-diagonal nodes the pairing left without a partner are eliminated last, where they form a
+  // dense block: a warm start's first matrix (zero Hessian rows where the new rows' multipliers are
+  // zero) gets an L 50-100 times that of the same pattern with its diagonal present, whose symbolic
+  // phase alone takes as long as tens of factorizations. Such a first order is not factorized: the
+  // matrix is reported singular, Ipopt regularizes it (which leaves no zero diagonal), and the
+  // next matrix is ordered afresh.
+  if (!reorder && n_ >= kLargeRows && std::find(zero_diag.begin(), zero_diag.end(), 1) != zero_diag.end() &&
+      entries > kPairedFill * plain_entries()) {
+    perm_.clear();
+    return false;
   }
   // L's column pointers are ints, and its values at least a double per entry
   if (entries > INT_MAX || static_cast<double>(entries) * sizeof(double) > factor_memory_budget()) {
@@ -582,7 +609,7 @@ SparseLDLT::Status SparseLDLT::factor(const double* val) {
   if (perm_.empty() || halved || (unmatched_ > 0 && count < zero_count_)) {
     perm_.clear();
     zero_count_ = count;
-    if (!choose_order(zero)) {   // L would not fit in memory
+    if (!choose_order(zero)) {   // no order for this matrix
       negatives_ = rank_ = 0;
       return Status::singular;
     }

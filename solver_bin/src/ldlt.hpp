@@ -10,10 +10,11 @@
 //     METIS nested dissection of the graph in which each zero-diagonal node and its matched
 //     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
 //     two gives the fewer entries in L (the count is cheap next to a factorization), AMD's
-//     alone for a large matrix with zero diagonals, whose order lasts until they are regularized;
-//     the order of a large matrix is chosen again when a later one has at most half the zero
-//     diagonals (Ipopt's regularized constraint rows), and a METIS order that left nodes without a partner at every
-//     fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);
+//     alone for a large matrix (a nested dissection of it takes as long as tens of its
+//     factorizations, which on two threads it does not make faster); the order of a large
+//     matrix is chosen again when a later one has at most half the zero diagonals (Ipopt's
+//     regularized constraint rows), and a METIS order that left nodes without a partner at
+//     every fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);
 //   - the order is postordered (same fill, same pivots), then factorized with 1x1 pivots in
 //     that static order by one of two kernels: SuiteSparse LDL (libldl), the up-looking sparse
 //     LDL^T (T. A. Davis, "Algorithm 849", ACM TOMS 31(4), 2005), or the supernodal LDL^T of
@@ -23,7 +24,10 @@
 //   - the inertia is the sign count of D (Sylvester's law of inertia);
 //   - the matrix is equilibrated first (one pass of symmetric Ruiz scaling);
 //   - an order whose L would take more than half of the memory the process may use is not
-//     factorized: the matrix is reported singular, and the next one is ordered afresh;
+//     factorized: the matrix is reported singular, and the next one is ordered afresh; nor is
+//     the first order of a large matrix whose zero diagonals could not all be paired, when its
+//     L would hold more than 8 times the entries of the pattern's own AMD order (a warm start's
+//     first matrix: Ipopt regularizes it anyway);
 //   - a zero pivot makes the factorization report "singular": Ipopt then regularizes the
 //     matrix and asks again.  When the pivot belongs to a node that had a non-zero diagonal
 //     when the order was chosen, the order is first recomputed with that node treated as a
@@ -82,6 +86,8 @@ class SparseLDLT {
 
  private:
   bool choose_order(const std::vector<char>& zero_diag);
+  const std::vector<int>& pattern_amd();
+  long plain_entries();
   std::vector<int> amd_order(const std::vector<char>& zero_diag);
   std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
                                int& unmatched) const;
@@ -98,6 +104,7 @@ class SparseLDLT {
   std::vector<int> adj_p_, adj_i_;        // off-diagonal adjacency of A + A^T (CSC)
   std::vector<int> perm_;                 // new index k holds old node perm_[k]
   std::vector<int> amd_;                  // AMD's order of the pattern, before the zero-diagonal pairing
+  long plain_entries_ = -1;               // entries of L in amd_ (-1: not counted yet)
   std::vector<int> cp_, ci_, slot_;       // upper triangle of P A P^T (CSC); entry k -> slot_[k]
   std::vector<double> cx_;                // values of S P A P^T S in cp_/ci_ layout
   std::vector<int> parent_, lp_;          // elimination tree, column pointers of L

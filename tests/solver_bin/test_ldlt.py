@@ -342,17 +342,60 @@ def entries_in_l(exe, lines, ordering):
     return int(words[2])
 
 
-def test_automatic_order_of_a_large_matrix_takes_metis_only_without_zero_diagonals(ldltcheck):
-    """From 20,000 rows on, a matrix with zero diagonals gets AMD's order alone, as its order lasts
-    only until Ipopt regularizes them: here METIS's would fill less.  The same pattern without zero
-    diagonals gets the better of the two."""
-    zeros = grid_kkt(np.random.default_rng(3), 120, 7000, regularized=False)
-    amd, metis = entries_in_l(ldltcheck, zeros, "amd"), entries_in_l(ldltcheck, zeros, "metis")
-    assert metis < amd
-    assert entries_in_l(ldltcheck, zeros, "auto") == amd
-    regularized = grid_kkt(np.random.default_rng(3), 120, 7000, regularized=True)
-    best = min(entries_in_l(ldltcheck, regularized, "amd"), entries_in_l(ldltcheck, regularized, "metis"))
-    assert entries_in_l(ldltcheck, regularized, "auto") == best
+def test_automatic_order_takes_the_better_of_both_below_20000_rows_and_amd_from_there_on(ldltcheck):
+    """Below 20,000 rows the automatic order is whichever of AMD's and METIS's fills L less; from
+    20,000 rows on it is AMD's, with zero diagonals or without, though METIS's would fill less
+    here: a nested dissection of such a matrix costs as much as tens of its factorizations."""
+    for regularized in (False, True):
+        small = grid_kkt(np.random.default_rng(3), 80, 3000, regularized)
+        amd, metis = entries_in_l(ldltcheck, small, "amd"), entries_in_l(ldltcheck, small, "metis")
+        assert (metis < amd) != regularized                      # each wins once
+        assert entries_in_l(ldltcheck, small, "auto") == min(amd, metis)
+        large = grid_kkt(np.random.default_rng(3), 120, 7000, regularized)
+        amd, metis = entries_in_l(ldltcheck, large, "amd"), entries_in_l(ldltcheck, large, "metis")
+        assert metis < amd or regularized
+        assert entries_in_l(ldltcheck, large, "auto") == amd
+
+
+def slack_kkt(m, zero_slacks):
+    """A KKT system of 3m rows: m variables on a ring (positive Hessian diagonal), m inequality rows
+    each on two neighbouring variables and its slack (entry -1), their diagonals zero (Ipopt's
+    δ_c = 0) or -1e-8, and the slacks' diagonals Σ_s, zero (a warm start's new rows, whose bound
+    multipliers are zero) or 1e-2."""
+    lines = []
+    for i in range(m):
+        d, s = m + i, 2 * m + i
+        lines += [f"{i} {i} {2.0 + 0.1 * (i % 7)!r}", f"{d} {i} 1.0", f"{d} {(i + 1) % m} -0.5", f"{s} {d} -1.0",
+                  f"{d} {d} {0.0 if zero_slacks else -1e-8}", f"{s} {s} {0.0 if zero_slacks else 1e-2}"]
+    return [f"{3 * m} {len(lines)}"] + lines + ["1.0"] * (3 * m)
+
+
+@pytest.mark.parametrize("ordering", ["amd", "auto"])
+def test_a_first_order_whose_pairing_fills_l_many_times_over_is_refused(ldltcheck, ordering):
+    """From 20,000 rows on, a first order whose L holds more than 8 times the entries of AMD's order
+    of the same pattern with its diagonal present is not factorized: each slack, its one
+    neighbour a zero-diagonal row, finds no partner and goes last, where the slacks would form a
+    dense block of 25 million entries. The matrix is reported singular before any symbolic phase
+    (no order chosen); once the diagonals are regularized the same pattern is ordered afresh and
+    factorizes, the solution matching scipy's."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import spsolve
+
+    m = 7000
+    refused, regularized = slack_kkt(m, zero_slacks=True), slack_kkt(m, zero_slacks=False)
+    out = subprocess.run([str(ldltcheck), ordering], input="\n".join(refused + regularized) + "\n",
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    words = out.stdout.split()
+    assert words[:3] == ["singular", "0", "0"]
+    assert words[3] == "ok" and words[8] == "1"                 # one order: the regularized matrix's
+    assert int(words[5]) < 8 * 3 * m
+    triples = np.array([line.split() for line in regularized[1:1 + 6 * m]], dtype=float)
+    r, c, v = triples[:, 0].astype(int), triples[:, 1].astype(int), triples[:, 2]
+    lower = coo_matrix((v, (r, c)), shape=(3 * m, 3 * m)).tocsr()
+    a = lower + lower.T - coo_matrix((v * (r == c), (r, c)), shape=(3 * m, 3 * m)).tocsr()
+    np.testing.assert_allclose(np.array(words[9:], dtype=float), spsolve(a.tocsc(), np.ones(3 * m)),
+                               rtol=1e-6, atol=1e-8)
 
 
 def expander(rng, n, degree):
