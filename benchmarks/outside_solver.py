@@ -75,13 +75,11 @@ def guess_calls(n: int, seed: int) -> list[tuple[str, tuple, dict]]:
     scenario = build("crossing", n=n, seed=seed)
     guesses = initial_guesses(scenario)
     skeleton = problem.build(scenario, pairs=np.zeros((0, 4)))
-    candidates = rounds.candidates(skeleton)
-    pairs = rounds.near_pairs(skeleton, guesses, candidates, scenario.avoidance.initial_margin)
+    pairs = rounds.near_pairs(skeleton, guesses, scenario.avoidance.initial_margin)
     prob = problem.build(scenario, pairs=pairs)
-    outside = rounds.certification(prob, guesses).outside
-    return [("near_pairs", (skeleton, guesses, candidates, scenario.avoidance.initial_margin), {}),
+    return [("near_pairs", (skeleton, guesses, scenario.avoidance.initial_margin), {}),
             ("certification", (prob, guesses), {}),
-            ("near_pairs", (prob, guesses, outside, scenario.avoidance.margin), {}),
+            ("near_pairs", (prob, guesses, scenario.avoidance.margin), {}),
             ("polynomial_violations", (guesses, scenario.separation, scenario.obstacles, scenario.refinement.threshold), {}),
             ("separation", (guesses, scenario.separation), {})]
 
@@ -117,7 +115,7 @@ def table(indexed: dict, brute: dict, count: dict) -> tuple[float, float]:
 def _same(a: Any, b: Any) -> bool:
     if isinstance(a, rounds.Certification):
         return ((a.in_nlp, a.proved, a.certified) == (b.in_nlp, b.proved, b.certified)
-                and np.array_equal(a.uncertified, b.uncertified) and np.array_equal(a.outside, b.outside))
+                and np.array_equal(a.uncertified, b.uncertified))
     if isinstance(a, np.ndarray):
         return np.array_equal(a, b)
     return a == b

@@ -94,13 +94,46 @@ def never_overlap(pairs: np.ndarray, eval_s: Sequence[np.ndarray], t0: np.ndarra
     This is the rule of ``avoidance.interval_pairs(..., prune=True)`` with per-vehicle points.
     """
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 4)
-    s, offset = _flatten([np.asarray(v, dtype=float) for v in eval_s])
-    t0, t_min, t_max = (np.asarray(v, dtype=float) for v in (t0, duration_min, duration_max))
-    owner = np.repeat(np.arange(len(offset)), [len(v) for v in eval_s])
-    earliest, latest = t0[owner] + s * t_min[owner], t0[owner] + s * t_max[owner]   # per point, then gathered per row
+    earliest, latest, offset = _point_windows(eval_s, t0, duration_min, duration_max)   # gathered per row below
     a, b, k, j = pairs.T
     ia, ib = offset[a] + k, offset[b] + j
     return (earliest[ia] > latest[ib + 1] + eps) | (earliest[ib] > latest[ia + 1] + eps)
+
+
+def overlapping_count(eval_s: Sequence[np.ndarray], t0: np.ndarray, duration_min: np.ndarray,
+                      duration_max: np.ndarray, fixed: Iterable[int] = (), eps: float = 1e-6) -> int:
+    """How many interval pairs of two vehicles, not both in ``fixed``, :func:`never_overlap` leaves:
+    counted from the sorted windows, without listing the pairs.
+
+    The windows are those of :func:`never_overlap`, with the same floating-point comparisons. A
+    window ends no earlier than it starts, so of two disjoint windows exactly one starts after the
+    other ends (by more than ``eps``): per window, a binary search counts those that start later.
+    """
+    earliest, latest, offset = _point_windows(eval_s, t0, duration_min, duration_max)
+    intervals = [np.arange(offset[v], offset[v] + max(len(p) - 1, 0)) for v, p in enumerate(eval_s)]
+
+    def overlapping(pieces: np.ndarray) -> int:
+        """Pairs among the intervals ``pieces`` (point numbers of their first ends) whose windows can overlap."""
+        starts = np.sort(earliest[pieces])
+        later = len(starts) - np.searchsorted(starts, latest[pieces + 1] + eps, side="right")
+        return len(starts) * (len(starts) - 1) // 2 - int(later.sum())
+
+    def across(vehicles: list[int]) -> int:
+        """Pairs of intervals of two different ``vehicles`` whose windows can overlap."""
+        every = np.concatenate([intervals[v] for v in vehicles]) if vehicles else np.zeros(0, dtype=np.int64)
+        return overlapping(every) - sum(overlapping(intervals[v]) for v in vehicles)
+
+    return across(list(range(len(intervals)))) - across(sorted(fixed))
+
+
+def _point_windows(eval_s: Sequence[np.ndarray], t0: np.ndarray, duration_min: np.ndarray, duration_max: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every evaluation point's earliest and latest time over the admissible durations, and each
+    vehicle's first point."""
+    s, offset = _flatten([np.asarray(v, dtype=float) for v in eval_s])
+    t0, t_min, t_max = (np.asarray(v, dtype=float) for v in (t0, duration_min, duration_max))
+    owner = np.repeat(np.arange(len(offset)), [len(v) for v in eval_s])
+    return t0[owner] + s * t_min[owner], t0[owner] + s * t_max[owner], offset
 
 
 def certify(pairs: np.ndarray, positions: Sequence[np.ndarray], times: Sequence[np.ndarray], shape: str,

@@ -128,8 +128,7 @@ def certification(done: list[VehiclePlan]) -> rounds.Certification | None:
     if not found:
         return None
     return rounds.Certification(sum(c.in_nlp for c in found), sum(c.proved for c in found),
-                                sum(c.certified for c in found), np.concatenate([c.uncertified for c in found]),
-                                np.concatenate([c.outside for c in found]))
+                                sum(c.certified for c in found), np.concatenate([c.uncertified for c in found]))
 
 
 def records(done: list[VehiclePlan]) -> list[dict[str, Any]]:

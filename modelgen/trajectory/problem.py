@@ -112,11 +112,14 @@ def all_pairs(prob: Problem) -> np.ndarray:
 
 def free_pairs(prob: Problem, pairs: np.ndarray) -> np.ndarray:
     """The rows of ``pairs`` with at least one vehicle that is not fixed: the others cannot change."""
-    if not prob.fixed:
-        return pairs
+    return pairs if not prob.fixed else pairs[free_rows(prob, pairs)]
+
+
+def free_rows(prob: Problem, pairs: np.ndarray) -> np.ndarray:
+    """Mask of the rows of ``pairs`` with at least one vehicle that is not fixed."""
     fixed = np.zeros(len(prob.vehicles), dtype=bool)
     fixed[list(prob.fixed)] = True
-    return pairs[~(fixed[pairs[:, 0]] & fixed[pairs[:, 1]])]
+    return ~(fixed[pairs[:, 0]] & fixed[pairs[:, 1]])
 
 
 def fix_vehicles(prob: Problem) -> None:

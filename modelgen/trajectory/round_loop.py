@@ -155,7 +155,7 @@ def first_inputs(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list
     if not plan.in_rounds:
         return RoundInputs(None, None)
     skeleton = clock.timed("build", lambda: problem.build(sc, pairs=NO_PAIRS, fixed=plan.fixed), build_line)
-    return RoundInputs(None, rounds.near_pairs(skeleton, guesses, rounds.candidates(skeleton), plan.initial_margin))
+    return RoundInputs(None, rounds.near_pairs(skeleton, guesses, plan.initial_margin))
 
 
 def build_round(clock: StageClock, sc: Scenario, plan: RoundPlan, inputs: RoundInputs,
@@ -272,7 +272,7 @@ def _certified_and_near(prob: problem.Problem, trajs: list[Trajectory],
                         margin: float) -> tuple[rounds.Certification, np.ndarray]:
     """The certification of the pairs left out, and those to add: near ones and uncertified ones."""
     certification = rounds.certification(prob, trajs)
-    near = rounds.near_pairs(prob, trajs, certification.outside, margin)
+    near = rounds.near_pairs(prob, trajs, margin)
     return certification, rounds.merge(near, certification.uncertified)
 
 

@@ -6,7 +6,8 @@ segments come within ``margin`` separations of each other in the current traject
 other interval pair must hold a certificate at the final trajectories (a proof that its time
 windows cannot overlap, or a dual satisfying the Theorem's four corner constraints, see
 :mod:`certify`). Interval pairs that come near, or that no certificate covers, join the next round,
-which starts from the previous round's primal-dual point.
+which starts from the previous round's primal-dual point. Only the pairs the spatial index finds
+near are listed; the others are counted (:func:`certify.overlapping_count`).
 """
 from __future__ import annotations
 
@@ -22,16 +23,13 @@ from modelgen.trajectory.solution import Trajectory
 
 @dataclass(frozen=True)
 class Certification:
-    """The interval pairs outside the NLP: how many are proved, certified at the trajectory, or neither.
-
-    ``outside`` holds those whose time windows can overlap: the ones a trajectory had to certify.
-    """
+    """The interval pairs outside the NLP: how many are proved from the time windows, how many
+    certified at the trajectory, and those neither covers."""
 
     in_nlp: int
     proved: int
     certified: int
     uncertified: np.ndarray
-    outside: np.ndarray
 
     @property
     def n_uncertified(self) -> int:
@@ -49,19 +47,21 @@ def scaled_points(prob: problem.Problem, trajs: list[Trajectory]) -> tuple[list[
     return positions, times
 
 
-def candidates(prob: problem.Problem) -> np.ndarray:
-    """Every interval pair that could ever conflict: all of them less those whose time windows can never overlap."""
-    every = problem.free_pairs(prob, certify.all_interval_pairs([v.ne for v in prob.vehicles]))
-    return every[~certify.never_overlap(every, prob.eval_s, *problem.windows(prob))]
+def outside_nlp(prob: problem.Problem, rows: np.ndarray) -> np.ndarray:
+    """Mask of the sorted interval pairs ``rows`` a trajectory must certify: not in the NLP, not of
+    two fixed vehicles, and with time windows that can overlap."""
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+    apart = certify.never_overlap(rows, prob.eval_s, *problem.windows(prob))
+    return problem.free_rows(prob, rows) & ~apart & ~spatial.present(rows, prob.pairs)
 
 
-def near_pairs(prob: problem.Problem, trajs: list[Trajectory], rows: np.ndarray, margin: float) -> np.ndarray:
-    """The rows whose straight segments come within ``margin`` separations in ``trajs``."""
-    if not len(rows):
-        return rows
+def near_pairs(prob: problem.Problem, trajs: list[Trajectory], margin: float) -> np.ndarray:
+    """The interval pairs outside the NLP (:func:`outside_nlp`) whose straight segments come within
+    ``margin`` separations in ``trajs``."""
     positions, times = scaled_points(prob, trajs)
     shape, distance = prob.scenario.separation.shape, prob.zone_distance
-    examined = rows[spatial.present(rows, spatial.near_interval_pairs(positions, times, shape, distance, margin))]
+    near = spatial.near_interval_pairs(positions, times, shape, distance, margin)
+    examined = near[outside_nlp(prob, near)]
     clearance = certify.segment_clearance(examined, positions, times, shape, distance)
     return examined[clearance < margin]
 
@@ -71,18 +71,20 @@ def certification(prob: problem.Problem, trajs: list[Trajectory]) -> Certificati
     intervals = np.array([max(v.ne - 1, 0) for v in prob.vehicles], dtype=np.int64)
     fixed = intervals[sorted(prob.fixed)]
     every = (intervals.sum() ** 2 - (intervals ** 2).sum() - fixed.sum() ** 2 + (fixed ** 2).sum()) // 2
-    overlapping = candidates(prob)
-    rest = overlapping[~spatial.present(overlapping, prob.pairs)]
-    in_nlp = np.unique(np.asarray(prob.pairs, dtype=np.int64).reshape(-1, 4), axis=0)
-    proved = every - len(overlapping) - int(certify.never_overlap(in_nlp, prob.eval_s, *problem.windows(prob)).sum())
+    windows = problem.windows(prob)
+    overlapping = certify.overlapping_count(prob.eval_s, *windows, fixed=prob.fixed)
+    in_nlp = problem.free_pairs(prob, np.unique(np.asarray(prob.pairs, dtype=np.int64).reshape(-1, 4), axis=0))
+    apart = certify.never_overlap(in_nlp, prob.eval_s, *windows)
+    proved = every - overlapping - int(apart.sum())
     positions, times = scaled_points(prob, trajs)
     shape, distance = prob.scenario.separation.shape, prob.zone_distance
     close = spatial.near_interval_pairs(positions, times, shape, distance, 1.0 + certify.MARGIN,
                                         spatial.CERTIFY_SLACK, spatial.time_pad(times))
-    examined = rest[spatial.present(rest, close)]
+    examined = close[outside_nlp(prob, close)]
     found = certify.certify(examined, positions, times, shape, distance)
     uncertified = examined[~found.certified]
-    return Certification(len(prob.pairs), int(proved), len(rest) - len(uncertified), uncertified, rest)
+    rest = overlapping - int((~apart).sum())
+    return Certification(len(prob.pairs), int(proved), rest - len(uncertified), uncertified)
 
 
 def contains(table: np.ndarray, rows: np.ndarray) -> np.ndarray:

@@ -243,5 +243,5 @@ def test_certification_flags_the_pairs_an_unconstrained_answer_violates():
     prob = problem.build(sc, pairs=np.zeros((0, 4)))
     found = rounds.certification(prob, guesses)          # straight lines that meet: some pairs conflict
     assert found.n_uncertified > 0 and found.in_nlp == 0
-    near = rounds.near_pairs(prob, guesses, found.uncertified, 1.0)
-    assert len(near) == found.n_uncertified              # an uncertified pair truly comes closer than d
+    near = rounds.near_pairs(prob, guesses, 1.0)
+    assert rounds.contains(near, found.uncertified).all()   # an uncertified pair truly comes closer than d

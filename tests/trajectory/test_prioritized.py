@@ -66,7 +66,9 @@ def test_the_indexed_certification_matches_every_pair_with_fixed_vehicles():
     indexed, every = rounds.certification(prob, guesses), allpairs.certification(prob, guesses)
     assert (indexed.in_nlp, indexed.proved, indexed.certified) == (every.in_nlp, every.proved, every.certified)
     np.testing.assert_array_equal(indexed.uncertified, every.uncertified)
-    assert not ((indexed.outside[:, 0] == 0) & (indexed.outside[:, 1] == 2)).any()   # two fixed vehicles
+    near = rounds.near_pairs(prob, guesses, np.inf)       # every pair outside the NLP that can meet in time
+    np.testing.assert_array_equal(near, allpairs.near_pairs(prob, guesses, np.inf))
+    assert len(near) and not ((near[:, 0] == 0) & (near[:, 1] == 2)).any()   # two fixed vehicles
 
 
 def test_a_control_effort_objective_is_refused_by_the_prioritized_planner():

@@ -123,13 +123,12 @@ def test_certification_and_near_pairs_equal_the_all_pairs_ones(n, seed, shape, l
     guesses = initial_guesses(scenario)
     skeleton = problem.build(scenario, pairs=np.zeros((0, 4)))
     if n == 1:
-        assert skeleton.zone is None or not len(rounds.candidates(skeleton))
+        assert skeleton.zone is None or not len(rounds.near_pairs(skeleton, guesses, np.inf))
         return
-    candidates = rounds.candidates(skeleton)
     for margin in (1.3, 2.0, 4.0):
-        np.testing.assert_array_equal(rounds.near_pairs(skeleton, guesses, candidates, margin),
-                                      allpairs.near_pairs(skeleton, guesses, candidates, margin))
-    pairs = rounds.near_pairs(skeleton, guesses, candidates, 2.0)
+        np.testing.assert_array_equal(rounds.near_pairs(skeleton, guesses, margin),
+                                      allpairs.near_pairs(skeleton, guesses, margin))
+    pairs = rounds.near_pairs(skeleton, guesses, 2.0)
     prob = problem.build(scenario, pairs=pairs)
     uncertified = 0
     for size in (0.0, 3.0, 15.0):
@@ -138,10 +137,9 @@ def test_certification_and_near_pairs_equal_the_all_pairs_ones(n, seed, shape, l
         uncertified += brute.n_uncertified
         assert (indexed.in_nlp, indexed.proved, indexed.certified) == (brute.in_nlp, brute.proved, brute.certified)
         np.testing.assert_array_equal(indexed.uncertified, brute.uncertified)
-        np.testing.assert_array_equal(indexed.outside, brute.outside)
-        for margin in (1.3, 3.0):
-            np.testing.assert_array_equal(rounds.near_pairs(prob, trajs, indexed.outside, margin),
-                                          allpairs.near_pairs(prob, trajs, brute.outside, margin))
+        for margin in (1.3, 3.0, np.inf):
+            np.testing.assert_array_equal(rounds.near_pairs(prob, trajs, margin),
+                                          allpairs.near_pairs(prob, trajs, margin))
     assert uncertified or late   # the noise brings some left-out pairs into conflict
 
 
@@ -152,7 +150,7 @@ def test_certification_of_vehicles_that_never_meet_in_time_proves_them_all():
     every = certify.all_interval_pairs([v.ne for v in prob.vehicles])
     indexed, brute = rounds.certification(prob, trajs), allpairs.certification(prob, trajs)
     assert (indexed.in_nlp, indexed.proved, indexed.certified) == (brute.in_nlp, brute.proved, brute.certified) == (0, len(every), 0)
-    assert not len(indexed.outside) and not len(indexed.uncertified)
+    assert not len(rounds.near_pairs(prob, trajs, np.inf)) and not len(indexed.uncertified)
 
 
 def test_never_overlap_from_per_point_windows_equals_the_row_by_row_formula():
@@ -169,6 +167,21 @@ def test_never_overlap_from_per_point_windows_equals_the_row_by_row_formula():
     got = certify.never_overlap(rows, eval_s, t0, t_min, t_max)
     np.testing.assert_array_equal(got, expected)
     assert got.any() and not got.all()
+
+
+@pytest.mark.parametrize("fixed", [(), (1,), (0, 3, 4, 11)])
+def test_the_count_of_pairs_that_can_overlap_equals_the_pairs_never_overlap_leaves(fixed):
+    rng = np.random.default_rng(10)
+    ne = rng.integers(1, 9, 12)                     # a vehicle of one point has no interval
+    eval_s = [np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0, 1, n - 2)]))[:n] for n in ne]
+    t0, t_min = rng.uniform(0, 40, 12), rng.uniform(4, 20, 12)
+    t_max = t_min * rng.uniform(1.0, 3.0, 12)
+    t0[5] = t0[6] + eval_s[6][-1] * t_max[6] + 1e-6   # vehicle 5 starts where 6 ends, within the tolerance
+    rows = certify.all_interval_pairs(ne)
+    both_fixed = np.isin(rows[:, 0], fixed) & np.isin(rows[:, 1], fixed)
+    expected = int((~certify.never_overlap(rows, eval_s, t0, t_min, t_max) & ~both_fixed).sum())
+    assert 0 < expected < len(rows)
+    assert certify.overlapping_count(eval_s, t0, t_min, t_max, fixed=fixed) == expected
 
 
 def _eval_s_at(eval_s, vehicle, point):
