@@ -46,6 +46,7 @@ class ScenarioResult:
     pairs_uncertified: int | None = None
     kkt_time_s: float | None = None
     initial_durations: dict[str, float] = field(default_factory=dict)
+    initial_note: str | None = None
     planner: str = "coupled"
 
     @property
@@ -91,6 +92,7 @@ class ScenarioResult:
             "finishing_times": self.finishing_times,
             "durations": {tr.name: tr.T for tr in self.trajectories},
             "initial_durations": self.initial_durations,
+            "initial_note": self.initial_note,
             "min_separation_ratio": None if sep is None else sep["min_ratio"],
             "min_separation_ratio_poly": None if sep is None else sep["min_ratio_poly"],
             "separation": sep,

@@ -137,6 +137,7 @@ class _SoFar:
     limit: dict[str, Any] | None = None
     turns: list[VehiclePlan] = field(default_factory=list)
     planned: list[Trajectory] | None = None
+    initial_note: str | None = None
 
 
 def solve_scenario(scenario: Scenario | str | os.PathLike, options: SolveOptions = SolveOptions(),
@@ -144,7 +145,9 @@ def solve_scenario(scenario: Scenario | str | os.PathLike, options: SolveOptions
     """Load, solve in rounds, check and draw one scenario (a Scenario, a bundled name or a file).
 
     ``on_stage(stage, message, seconds)`` is called once per stage that runs (see ``STAGES``); the
-    stages of ``ROUND_STAGES`` run once per round, and ``limit`` or ``refine`` report what stopped.
+    stages of ``ROUND_STAGES`` run once per round, ``initial`` again when a first round that ended
+    locally infeasible from straight lines is planned again from potential fields, and ``limit``
+    or ``refine`` report what stopped.
     With ``options.out_dir`` the files, ``results.json`` included, stay there; its ``.nl``, ``.sol``
     and log are those of the answer reported (a refined NLP that failed keeps its own as
     ``roundN-refined.*``).
@@ -189,6 +192,18 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     else:
         so_far.files = {suffix[1:]: str(out / f"{sc.name}{suffix}") for suffix in (".nl", ".row", ".col", ".sol", ".log")}
         run_rounds(clock, sc, plan.rounds, guesses, solver, files, so_far.log)
+        if _stuck_at_the_start(sc, so_far.log):
+            first = so_far.log.rounds[0].result
+            so_far.initial_note = (f"from the straight-line guess round 1 ended {first.status.word} after "
+                                   f"{sum(a.result.iterations or 0 for a in so_far.log.attempts)} iterations; "
+                                   "planned again from potential fields")
+            clock.report("initial", so_far.initial_note, 0.0)
+            sc = replace(sc, initial="potential")
+            plan = so_far.plan = replace(plan, scenario=sc)
+            guesses = clock.timed("initial", lambda: initial_guesses(sc), lambda g: initial_line(sc, g))
+            so_far.initial_durations = {g.name: g.T for g in guesses}
+            so_far.log = RoundLog(attempts=list(so_far.log.attempts))
+            run_rounds(clock, sc, plan.rounds, guesses, solver, files, so_far.log)
         answer = so_far.answer = settle(clock, so_far.log, files)
         so_far.files.update(answer.rejected_files)
         so_far.certification = _certification(clock, plan, answer)
@@ -205,6 +220,16 @@ def _solve(scenario: Scenario | str | os.PathLike, options: SolveOptions, clock:
     figures = clock.timed("plots", lambda: options.figures(sc, trajs, found["separation"], out),
                           lambda f: ", ".join(Path(p).name for p in f.values()))
     so_far.files.update(figures)
+
+
+def _stuck_at_the_start(sc: Scenario, log: RoundLog) -> bool:
+    """Straight lines through each other can leave Ipopt at a point of local infeasibility (or a
+    failed restoration) that no option of the retry avoids, where potential fields, which start
+    the vehicles apart, lead to a solution: a first round that ended so from the straight-line
+    guess is planned again from them."""
+    only = log.rounds[0] if len(log.rounds) == 1 else None
+    return (sc.initial == "straight" and only is not None and only.limit is None
+            and only.result.status.word in ("infeasible", "failure"))
 
 
 def _certification(clock: StageClock, plan: Plan, answer: Answer) -> rounds.Certification | None:
@@ -285,6 +310,7 @@ def _shared_fields(so_far: _SoFar, clock: StageClock, results: list[Result], sol
         "pairs_certified": None if cert is None else cert.proved + cert.certified,
         "pairs_uncertified": None if cert is None else cert.n_uncertified,
         "initial_durations": so_far.initial_durations,
+        "initial_note": so_far.initial_note,
     }
 
 

@@ -50,10 +50,10 @@ _WARM = {"mu_init": "1e-4", "mu_min": "1e-8", "warm_start_bound_push": "1e-6",
 
 SETTINGS: dict[str, TrajectorySettings] = {
     # The bundled driver: its own sparse LDL^T (solver_bin/README.md) on two threads, ordered by AMD
-    # when cold and, warm, by its automatic choice (AMD, or METIS where that fills L less;
-    # solver_bin/README.md says when and why). A failed attempt is retried with the monotone barrier
-    # update and METIS (with its maximum matching), which pairs every zero-diagonal row where AMD's
-    # re-orders run out.
+    # when cold and, warm, by its automatic choice (below 20,000 rows whichever of AMD and METIS
+    # fills L less, AMD from there on; solver_bin/README.md says why). A failed attempt is retried
+    # with the monotone barrier update and METIS (with its maximum matching), which pairs every
+    # zero-diagonal row where AMD's re-orders run out.
     "bundled": TrajectorySettings({"linear_solver": "ldlt", "ldlt_threads": "2"}, _ROUNDS,
                                   {**_WARM, "ldlt_ordering": "auto"},
                                   {"mu_strategy": "monotone", "ldlt_ordering": "metis"}),

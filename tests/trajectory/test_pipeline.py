@@ -245,3 +245,29 @@ def test_certification_flags_the_pairs_an_unconstrained_answer_violates():
     assert found.n_uncertified > 0 and found.in_nlp == 0
     near = rounds.near_pairs(prob, guesses, 1.0)
     assert rounds.contains(near, found.uncertified).all()   # an uncertified pair truly comes closer than d
+
+
+def test_a_first_round_infeasible_from_straight_lines_is_planned_again_from_potential_fields(tmp_path):
+    """Two vehicles that start 4 m apart (the separation is 10 m): no guess can make the NLP
+    feasible, so the plan from straight lines ends locally infeasible in round 1, is planned again
+    from potential fields, and ends so again; the note says what happened, the totals count both
+    plans, and a plan from potential fields is not planned again."""
+    from dataclasses import replace
+
+    from modelgen.trajectory import scenario as schema
+
+    sc = schema.load("table1_case2")
+    first, second, *rest = sc.vehicles
+    tight = replace(sc, vehicles=(first, replace(second, start={**first.start, "x": 4.0, "y": 0.0}), *rest))
+    seen = []
+    outcome = solve_scenario(tight, SolveOptions(out_dir=tmp_path), on_stage=lambda s, m, _: seen.append((s, m)))
+    assert outcome.status == "infeasible" and outcome.scenario.initial == "potential"
+    assert re.fullmatch(r"from the straight-line guess round 1 ended infeasible after (\d+) iterations; "
+                        r"planned again from potential fields", outcome.initial_note)
+    before = int(re.search(r"after (\d+) iterations", outcome.initial_note).group(1))
+    assert 0 < before < outcome.iterations and len(outcome.rounds) == 1   # the second plan's round
+    assert [m.split()[0] for s, m in seen if s == "initial"] == ["straight", "from", "potential"]
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["initial"] == "potential" and written["initial_note"] == outcome.initial_note
+    again = solve_scenario(replace(tight, initial="potential"), SolveOptions())
+    assert again.status == "infeasible" and again.initial_note is None
