@@ -32,6 +32,11 @@ constexpr int kLargeRows = 20000;
 // A first order of a large pattern with zero diagonals is refused when its L has more than this
 // many times the entries of AMD's order of the pattern (choose_order).
 constexpr long kPairedFill = 8;
+// The automatic order of a large pattern without zero diagonals is AMD's, or METIS's where that
+// fills L less once AMD's factorization would take more than this many flops (counted as
+// factor_flops() counts them): a nested dissection of 100,000 rows takes about a second, the time
+// of tens of factorizations below this, of a few above.
+constexpr double kDissectionFlops = 2e9;
 
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
 // the supernodes are narrow and their bookkeeping costs as much as the column-at-a-time kernel saves.
@@ -338,7 +343,8 @@ std::vector<int> SparseLDLT::metis_order(const std::vector<char>& zero_diag, con
 
 // The first order of a pattern comes from the ordering asked for (from both, for automatic,
 // keeping the one with fewer entries in L; from AMD alone, for automatic, on a large matrix,
-// see ldlt.hpp); a re-order stays with the kind of the first.  A METIS re-order that would
+// unless it has no zero diagonal and AMD's factorization would take more than kDissectionFlops
+// flops, see ldlt.hpp); a re-order stays with the kind of the first.  A METIS re-order that would
 // leave more zero-diagonal nodes without a partner is refused (the order is kept): the matrix
 // is then singular whatever the order, and each such node, placed last, fills L.  A first order
 // of a large matrix that fills L more than kPairedFill times over (below) is refused, and so is
@@ -368,7 +374,20 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
   if (perm_.empty()) {
     perm_ = amd_order(zero_diag);
     chosen_ = Ordering::amd;
-    entries = factor_entries_of(perm_);
+    double flops = 0.0;
+    entries = factor_entries_of(perm_, &flops);
+    const bool lasting = std::find(zero_diag.begin(), zero_diag.end(), 1) == zero_diag.end();
+    if (!reorder && ordering_ == Ordering::automatic && lasting && flops > kDissectionFlops) {
+      int unmatched = 0;
+      std::vector<int> metis = metis_order(zero_diag, {}, unmatched);
+      const long metis_entries = metis.empty() ? LONG_MAX : factor_entries_of(metis);
+      if (metis_entries < entries) {
+        perm_.swap(metis);
+        chosen_ = Ordering::metis;
+        unmatched_ = unmatched;
+        entries = metis_entries;
+      }
+    }
   } else {
     entries = factor_entries_of(perm_);
     if (!reorder && ordering_ == Ordering::automatic) {
@@ -411,7 +430,7 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
 // P A P^T.  LDL's symbolic phase takes time linear in the entries of L, which a warm start's
 // first matrix, ordered with a zero on every constraint row, can make minutes.  LONG_MAX when
 // CXSparse runs out of memory.
-long SparseLDLT::factor_entries_of(const std::vector<int>& perm) const {
+long SparseLDLT::factor_entries_of(const std::vector<int>& perm, double* flops) const {
   const int n = n_;
   std::vector<int> pinv(n);
   for (int k = 0; k < n; ++k) pinv[perm[k]] = k;
@@ -426,7 +445,13 @@ long SparseLDLT::factor_entries_of(const std::vector<int>& perm) const {
                                                           cs_di_free);
   if (!counts) return LONG_MAX;
   long entries = -static_cast<long>(n);   // the counts include the diagonal
-  for (int j = 0; j < n; ++j) entries += counts.get()[j];
+  double multiply_adds = 0.0;
+  for (int j = 0; j < n; ++j) {
+    const double below = counts.get()[j] - 1;
+    entries += counts.get()[j];
+    multiply_adds += below * below;
+  }
+  if (flops) *flops = multiply_adds;
   return entries;
 }
 

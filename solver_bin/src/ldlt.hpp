@@ -11,7 +11,8 @@
 //     neighbour are one vertex (the pair is eliminated neighbour first); or whichever of the
 //     two gives the fewer entries in L (the count is cheap next to a factorization), AMD's
 //     alone for a large matrix (a nested dissection of it takes as long as tens of its
-//     factorizations, which on two threads it does not make faster); the order of a large
+//     factorizations, which on two threads it does not make faster) unless it has no zero
+//     diagonal and AMD's factorization would take more than 2e9 flops; the order of a large
 //     matrix is chosen again when a later one has at most half the zero diagonals (Ipopt's
 //     regularized constraint rows), and a METIS order that left nodes without a partner at
 //     every fall in their count (a warm start's first matrix, see factor() in ldlt.cpp);
@@ -91,7 +92,7 @@ class SparseLDLT {
   std::vector<int> amd_order(const std::vector<char>& zero_diag);
   std::vector<int> metis_order(const std::vector<char>& zero_diag, const std::vector<int>& previous,
                                int& unmatched) const;
-  long factor_entries_of(const std::vector<int>& perm) const;
+  long factor_entries_of(const std::vector<int>& perm, double* flops = nullptr) const;
   std::vector<int> postordered(const std::vector<int>& perm, const std::vector<int>& parent) const;
   void permuted_pattern();
   bool symbolic();

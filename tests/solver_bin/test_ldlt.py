@@ -342,10 +342,22 @@ def entries_in_l(exe, lines, ordering):
     return int(words[2])
 
 
+def grid_lines(side, dims):
+    """A grid Laplacian's matrix of ``side**dims`` rows (diagonally dominant: no zero diagonal)."""
+    n = side ** dims
+    index = np.arange(n).reshape((side,) * dims)
+    edges = np.concatenate([np.stack([np.take(index, range(side - 1), axis=axis).ravel(),
+                                      np.take(index, range(1, side), axis=axis).ravel()], 1) for axis in range(dims)])
+    return ([f"{n} {len(edges) + n}"] + [f"{b} {a} -1.0" for a, b in edges]
+            + [f"{i} {i} {2.0 * dims + 1.0!r}" for i in range(n)] + ["1.0"] * n)
+
+
 def test_automatic_order_takes_the_better_of_both_below_20000_rows_and_amd_from_there_on(ldltcheck):
-    """Below 20,000 rows the automatic order is whichever of AMD's and METIS's fills L less; from
+    """Below 20,000 rows the automatic order is whichever of AMD's and METIS's fills L less. From
     20,000 rows on it is AMD's, with zero diagonals or without, though METIS's would fill less
-    here: a nested dissection of such a matrix costs as much as tens of its factorizations."""
+    (a nested dissection of such a matrix costs as much as tens of its factorizations), unless
+    the matrix has no zero diagonal and AMD's factorization would take more than 2e9 flops: a
+    150 x 150 grid stays with AMD's order, a 28 x 28 x 28 one (22,000 rows) takes METIS's."""
     for regularized in (False, True):
         small = grid_kkt(np.random.default_rng(3), 80, 3000, regularized)
         amd, metis = entries_in_l(ldltcheck, small, "amd"), entries_in_l(ldltcheck, small, "metis")
@@ -355,6 +367,11 @@ def test_automatic_order_takes_the_better_of_both_below_20000_rows_and_amd_from_
         amd, metis = entries_in_l(ldltcheck, large, "amd"), entries_in_l(ldltcheck, large, "metis")
         assert metis < amd or regularized
         assert entries_in_l(ldltcheck, large, "auto") == amd
+    for side, dims, chosen in ((150, 2, "amd"), (28, 3, "metis")):
+        lines = grid_lines(side, dims)
+        amd, metis = entries_in_l(ldltcheck, lines, "amd"), entries_in_l(ldltcheck, lines, "metis")
+        assert metis < amd
+        assert entries_in_l(ldltcheck, lines, "auto") == {"amd": amd, "metis": metis}[chosen]
 
 
 def slack_kkt(m, zero_slacks):
