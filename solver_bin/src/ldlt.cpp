@@ -401,9 +401,9 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
     }
   }
   // Zero-diagonal nodes the pairing left without a partner are eliminated last, where they form a
-  // dense block: a warm start's first matrix (zero Hessian rows where the new rows' multipliers are
-  // zero) gets an L 50-100 times that of the same pattern with its diagonal present, whose symbolic
-  // phase alone takes as long as tens of factorizations. Such a first order is not factorized: the
+  // dense block: a warm start's first matrix (the new rows' multipliers zero, five times the zero
+  // diagonals of the matrices after it) gets an L 50-100 times that of the same pattern with its
+  // diagonal present, whose symbolic phase alone takes as long as tens of factorizations. Such a first order is not factorized: the
   // matrix is reported singular, Ipopt regularizes it (which leaves no zero diagonal), and the
   // next matrix is ordered afresh.
   if (!reorder && n_ >= kLargeRows && std::find(zero_diag.begin(), zero_diag.end(), 1) != zero_diag.end() &&
@@ -429,7 +429,7 @@ bool SparseLDLT::choose_order(const std::vector<char>& zero_diag) {
 // counts (Gilbert, Ng and Peyton; time about linear in the entries of A) of the upper triangle of
 // P A P^T.  LDL's symbolic phase takes time linear in the entries of L, which a warm start's
 // first matrix, ordered with a zero on every constraint row, can make minutes.  LONG_MAX when
-// CXSparse runs out of memory.
+// CXSparse runs out of memory.  With flops, also the flops of a factorization in that order.
 long SparseLDLT::factor_entries_of(const std::vector<int>& perm, double* flops) const {
   const int n = n_;
   std::vector<int> pinv(n);
@@ -445,13 +445,13 @@ long SparseLDLT::factor_entries_of(const std::vector<int>& perm, double* flops) 
                                                           cs_di_free);
   if (!counts) return LONG_MAX;
   long entries = -static_cast<long>(n);   // the counts include the diagonal
-  double multiply_adds = 0.0;
+  double squares = 0.0;   // the sum of c^2 over the columns: factor_flops() without its 2c
   for (int j = 0; j < n; ++j) {
     const double below = counts.get()[j] - 1;
     entries += counts.get()[j];
-    multiply_adds += below * below;
+    squares += below * below;
   }
-  if (flops) *flops = multiply_adds;
+  if (flops) *flops = squares;
   return entries;
 }
 
