@@ -35,8 +35,7 @@ constexpr long kPairedFill = 8;
 // The automatic order of a large pattern without zero diagonals is AMD's, or METIS's where that
 // fills L less once AMD's factorization would take more than this many flops (counted as
 // factor_flops() counts them): a nested dissection of 100,000 rows takes about a second, the time
-// of tens of factorizations below this, and of fewer above, where it fills L enough less to repay
-// itself within a round (solver_bin/README.md).
+// of tens of factorizations below this, and of fewer above.
 constexpr double kDissectionFlops = 2e9;
 
 // The automatic kernel is supernodal from this many multiply-adds per factorization on: below it
