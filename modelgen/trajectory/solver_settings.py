@@ -43,8 +43,10 @@ _ROUNDS = {"mu_strategy": "adaptive", "tol": "1e-5", "constr_viol_tol": "1e-6", 
 # mu_init serves the monotone retry (the adaptive update chooses its own). The point is nearly
 # complementary, so the adaptive update takes a μ near its floor from the first iteration on; with
 # Ipopt's floor of 1e-11 the fraction-to-the-boundary rule cuts the steps that make the new rows
-# feasible to 10-50% of Newton's, so the floor is 1e-8.
-_WARM = {"mu_init": "1e-4", "mu_min": "1e-8", "warm_start_bound_push": "1e-6",
+# feasible to 10-50% of Newton's, so the floor is 1e-8. Its ceiling is 1e-3: once the steps that
+# make the new rows feasible move the point off complementarity, the update raises μ to 1e-2..1e-1,
+# and the round spends tens of iterations bringing it back down.
+_WARM = {"mu_init": "1e-4", "mu_min": "1e-8", "mu_max": "1e-3", "warm_start_bound_push": "1e-6",
          "warm_start_mult_bound_push": "1e-6", "bound_push": "1e-2", "bound_frac": "1e-2",
          "bound_relax_factor": "1e-8"}
 
