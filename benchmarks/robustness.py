@@ -10,7 +10,8 @@ Throughput first: the first ``--throughput`` encounters are solved on 1 and on 2
 ``--blocks`` blocks that alternate which goes first, so that a machine whose speed drifts during
 the run slows both alike (cases per second while solving, cluster start-up excluded). Then the
 robustness sweep of ``--count`` encounters on 2 workers, which resumes from the 2-worker
-throughput cases: success rate and median solver time per initialisation.
+throughput cases: success rate and median solver time per initialisation. ``--throughput 0`` leaves
+the comparison out. Each sweep shows its progress on standard error, as ``modelgen sweep`` does.
 
     python benchmarks/robustness.py [--count 1000] [--throughput 200] [--blocks 2] [--seed 0]
                                     [--timeout 60] [--out DIR] [--smoke]
@@ -76,13 +77,16 @@ def report(summary: SweepSummary, count: int) -> str:
 
 def throughput(args: argparse.Namespace, root: Path) -> None:
     """Cases per second on each worker count, over the same encounters, in alternating blocks."""
+    if args.throughput <= 0:
+        print("throughput comparison: not run (--throughput 0)")
+        return
     ran, elapsed, summaries = dict.fromkeys(WORKERS, 0), dict.fromkeys(WORKERS, 0.0), {}
     blocks = max(1, min(args.blocks, args.throughput))
     for block in range(blocks):
         spec = sweep_file(root, args.seeds, args.seed, args.throughput * (block + 1) // blocks)
         for workers in WORKERS if block % 2 == 0 else WORKERS[::-1]:
             summaries[workers] = run_sweep(spec, root / f"workers_{workers}", workers=workers,
-                                           timeout=args.timeout, progress=False)
+                                           timeout=args.timeout, progress=True)
             ran[workers] += summaries[workers].run["ran"]
             elapsed[workers] += summaries[workers].run["elapsed_s"]
     rates = {}
@@ -105,7 +109,7 @@ def main() -> None:
         throughput(args, root)
         spec = sweep_file(root, args.seeds, args.seed, args.count)
         last = run_sweep(spec, root / f"workers_{WORKERS[-1]}", workers=WORKERS[-1], timeout=args.timeout,
-                         progress=False)
+                         progress=True)
         for case in last.cases:
             if not case["succeeded"]:
                 print(f"not solved and separated: {case['name']} {case['status']} "
