@@ -32,7 +32,7 @@ both give the same numbers.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -100,19 +100,70 @@ class Interpolant:
         bounds = self.grid.bounds
         element = element_of(bounds, s)
         lo, hi = bounds[element], bounds[element + 1]
-        x = 2.0 * (s - lo) / (hi - lo) - 1.0
-        nc = self.coefficients.shape[2]
-        total = self.coefficients[:, element, 0].copy()
-        before, term = np.ones_like(x), x
-        for k in range(1, nc):
-            total += self.coefficients[:, element, k] * term
-            before, term = term, 2.0 * x * term - before
-        return total
+        return _chebyshev_series(self.coefficients[:, element].transpose(2, 0, 1), 2.0 * (s - lo) / (hi - lo) - 1.0)
+
+
+class Fleet:
+    """Every vehicle's :class:`Interpolant` stacked, so that one call evaluates many vehicles at many
+    times: ``fleet.at(vehicles, t)`` is vehicle ``vehicles[i]`` at ``t[i]``, with the numbers of each
+    vehicle's own call (the same operations term by term; elements and Chebyshev terms are padded,
+    with a vehicle's last element bound and with zero coefficients)."""
+
+    CHUNK = 1 << 18  # times evaluated at once: bounds the gathered coefficients' memory
+
+    def __init__(self, curves: list[Interpolant]):
+        self.curves = curves
+        rows = curves[0].rows if curves else 0
+        self.elements = max((c.coefficients.shape[1] for c in curves), default=1)
+        terms = max((c.coefficients.shape[2] for c in curves), default=1)
+        coefficients = np.zeros((terms, rows, len(curves), self.elements))
+        self.bounds = np.ones((len(curves), self.elements + 1))
+        for v, c in enumerate(curves):
+            coefficients[:c.coefficients.shape[2], :, v, :c.coefficients.shape[1]] = c.coefficients.transpose(2, 0, 1)
+            self.bounds[v, :len(c.grid.bounds)] = c.grid.bounds
+        self.coefficients = coefficients.reshape(terms, rows, -1)   # terms × dims × (vehicle·elements + element)
+        self.last = np.array([c.coefficients.shape[1] - 1 for c in curves], dtype=np.int64)
+        self.t0 = np.array([c.t0 for c in curves], dtype=float)
+        self.T = np.array([c.T for c in curves], dtype=float)
+
+    def at(self, vehicles: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Vehicle ``vehicles[i]``'s rows at time ``t[i]`` (dims × len(t)), as :meth:`Interpolant.__call__` gives them."""
+        vehicles, t = np.asarray(vehicles, dtype=np.int64).reshape(-1), np.asarray(t, float).reshape(-1)
+        out = np.empty((self.coefficients.shape[1], len(t)))
+        for begin in range(0, len(t), self.CHUNK):
+            v, time = vehicles[begin:begin + self.CHUNK], t[begin:begin + self.CHUNK]
+            s = np.clip((time - self.t0[v]) / self.T[v], 0.0, 1.0)
+            element = np.zeros(len(s), dtype=np.int64)   # element_of with each vehicle's bounds
+            for inner in range(1, self.elements):
+                element += s >= self.bounds[v, inner]
+            element = np.minimum(element, self.last[v])
+            lo, hi = self.bounds[v, element], self.bounds[v, element + 1]
+            out[:, begin:begin + len(time)] = _chebyshev_series(self.coefficients[:, :, v * self.elements + element],
+                                                                2.0 * (s - lo) / (hi - lo) - 1.0)
+        return out
+
+
+def _chebyshev_series(coefficients: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``Σ_k c_k T_k(x)`` per point (coefficients terms × dims × points), summed term by term."""
+    total = coefficients[0].copy()
+    before, term = np.ones_like(x), x
+    for k in range(1, len(coefficients)):
+        total += coefficients[k] * term
+        before, term = term, 2.0 * x * term - before
+    return total
 
 
 def _to_chebyshev(tau: np.ndarray) -> np.ndarray:
     """The matrix taking an element's values at the nodes ``tau`` (on the right) to Chebyshev coefficients."""
-    return np.linalg.inv(chebyshev.chebvander(tau, len(tau) - 1)).T
+    return _chebyshev_inverse(tuple(np.asarray(tau, float)))
+
+
+@lru_cache(maxsize=64)
+def _chebyshev_inverse(tau: tuple[float, ...]) -> np.ndarray:
+    """:func:`_to_chebyshev`, once per set of nodes (every vehicle and piece shares a few); read-only."""
+    matrix = np.linalg.inv(chebyshev.chebvander(np.array(tau), len(tau) - 1)).T
+    matrix.flags.writeable = False
+    return matrix
 
 
 def zone_shape(spec: SeparationSpec) -> Ball | Polytope:
@@ -170,6 +221,7 @@ def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Int
     width = max(len(t) for t in owned)
     padded = np.array([np.pad(t, (0, width - len(t)), mode="edge") for t in owned])
     own = np.array([curve(t) for curve, t in zip(curves, padded)])
+    fleet = Fleet(curves)
     start_times = np.array([tr.t0 for tr in trajs]) - 1e-9
     end_times = np.array([tr.tf for tr in trajs]) + 1e-9
     chunk = max(1, SAMPLE_BUDGET // (2 * width))
@@ -179,19 +231,15 @@ def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Int
         times = np.concatenate([padded[a], padded[b]], axis=1)
         alive = ((times >= np.maximum(start_times[a], start_times[b])[:, None])
                  & (times <= np.minimum(end_times[a], end_times[b])[:, None]))
-        b_at_a, a_at_b = _evaluated(curves, b, padded[a]), _evaluated(curves, a, padded[b])
+        b_at_a, a_at_b = _evaluated(fleet, b, padded[a]), _evaluated(fleet, a, padded[b])
         difference = np.concatenate([own[a] - b_at_a, a_at_b - own[b]], axis=2).transpose(1, 0, 2)
         yield rows, times, np.where(alive, _leading_gauge(shape, difference), np.inf)
 
 
-def _evaluated(curves: list[Interpolant], vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Row ``i``'s vehicle ``vehicle[i]`` at the times ``times[i]``: C × dims × M, one call per vehicle."""
-    order = np.argsort(vehicle, kind="stable")
-    ids, starts = np.unique(vehicle[order], return_index=True)
-    out = np.empty((len(vehicle), curves[0].rows, times.shape[1]))
-    for v, rows in zip(ids, np.split(order, starts[1:])):
-        out[rows] = curves[v](times[rows].ravel()).reshape(-1, len(rows), times.shape[1]).transpose(1, 0, 2)
-    return out
+def _evaluated(fleet: Fleet, vehicle: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Row ``i``'s vehicle ``vehicle[i]`` at the times ``times[i]``: C × dims × M."""
+    values = fleet.at(np.repeat(vehicle, times.shape[1]), times)
+    return values.reshape(-1, len(vehicle), times.shape[1]).transpose(1, 0, 2)
 
 
 def _lower_bounds(curves: list[Interpolant], shape: Ball | Polytope, first: np.ndarray, second: np.ndarray,
@@ -353,7 +401,8 @@ class _SampleBlocks:
         self.boxes = _PieceBoxes(curves, parts, 2e-9 + 1e-12 * horizon)
         self.pieces = self.boxes.pieces
         # every vehicle at its own times, once: dims × (N·width), vehicle v's from v·width on
-        self.positions = np.concatenate([curve(t) for curve, t in zip(curves, self.times)], axis=1)
+        self.fleet = Fleet(curves)
+        self.positions = self.fleet.at(np.repeat(np.arange(len(curves)), self.width), self.times)
         self.start = np.array([tr.t0 for tr in trajs]) - 1e-9   # the horizons, as _pair_gauges widens them
         self.stop = np.array([tr.tf for tr in trajs]) + 1e-9
         self.begin = np.zeros((len(trajs), self.pieces), dtype=np.int64)
@@ -404,10 +453,10 @@ def _bounded_minima(trajs: list[Trajectory], spec: SeparationSpec, curves: list[
             block = ~done   # every block still wanted, at once
         wanted = block & np.isfinite(bound) & ((bound <= (upper + rounding)[:, None]) | (bound <= floor))
         done |= wanted
-        pair, block = _by_other_vehicle(blocks, first, second, *np.nonzero(wanted))
+        pair, block = np.nonzero(wanted)
         if not len(pair):
             continue
-        ratio, number, count = _block_samples(trajs, spec, curves, blocks, first, second, pair, block)
+        ratio, number, count = _block_samples(spec, blocks, first, second, pair, block)
         smallest, where = _run_minima(ratio, number, count)
         np.minimum.at(upper, pair, smallest)
         found.append((pair, smallest, where))
@@ -447,13 +496,11 @@ def _sample_times(blocks: _SampleBlocks, first: np.ndarray, second: np.ndarray, 
     return blocks.times[np.where(side == 0, first[pair], second[pair]), position]
 
 
-def _block_samples(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], blocks: _SampleBlocks,
-                   first: np.ndarray, second: np.ndarray, pair: np.ndarray, block: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _block_samples(spec: SeparationSpec, blocks: _SampleBlocks, first: np.ndarray, second: np.ndarray,
+                   pair: np.ndarray, block: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The gauge ratios of the samples of the given (pair, block)s, block after block, each
     sample's number within its pair (``side·width + position``, the order of :func:`_pair_gauges`)
-    and each block's number of samples. The blocks must be sorted by the vehicle that is not theirs
-    (:func:`_by_other_vehicle`), which is evaluated run by run."""
+    and each block's number of samples."""
     side, piece = np.divmod(block, blocks.pieces)
     vehicle = np.where(side == 0, first[pair], second[pair])
     other = np.where(side == 0, second[pair], first[pair])
@@ -466,23 +513,10 @@ def _block_samples(trajs: list[Trajectory], spec: SeparationSpec, curves: list[I
     alive = ((times >= np.repeat(np.maximum(blocks.start[a], blocks.start[b]), count))
              & (times <= np.repeat(np.minimum(blocks.stop[a], blocks.stop[b]), count)))
     own = np.take(blocks.positions, flat, axis=1)                     # the block's vehicle at its own times
-    there = np.empty_like(own)                                        # the other vehicle at those times
-    ends = np.cumsum(count)
-    runs = np.flatnonzero(np.diff(other, prepend=-1))
-    for begin, stop in zip(runs, np.append(runs[1:], len(other))):
-        rows = slice(ends[begin] - count[begin], ends[stop - 1])
-        there[:, rows] = curves[other[begin]](times[rows])
+    there = blocks.fleet.at(np.repeat(other, count), times)           # the other vehicle at those times
     first_side = np.repeat(side == 0, count)
     difference = np.where(first_side, own, there) - np.where(first_side, there, own)
     return np.where(alive, _leading_gauge(zone_shape(spec), difference), np.inf), number, count
-
-
-def _by_other_vehicle(blocks: _SampleBlocks, first: np.ndarray, second: np.ndarray, pair: np.ndarray,
-                      block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The (pair, block)s sorted by the vehicle whose samples they are not, as :func:`_block_samples` needs them."""
-    other = np.where(block < blocks.pieces, second[pair], first[pair])
-    order = np.argsort(other, kind="stable")
-    return pair[order], block[order]
 
 
 def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpolant], first: np.ndarray, second: np.ndarray,
@@ -510,11 +544,9 @@ def _polish(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Interpol
             lo[rows] = np.maximum(lo[rows], np.where(before >= 0, owned[np.maximum(before, 0)], -np.inf))
             hi[rows] = np.minimum(hi[rows], np.where(after < len(owned), owned[np.minimum(after, len(owned) - 1)], np.inf))
     fine = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, POLISH_POINTS)[None, :]
-    positions = [np.empty((len(spec.axes), len(live), POLISH_POINTS)) for _ in pair]
-    for v, curve in enumerate(curves):
-        for side, out in zip(pair, positions):
-            rows = np.flatnonzero(side == v)
-            out[:, rows] = curve(fine[rows].ravel()).reshape(len(spec.axes), len(rows), POLISH_POINTS)
+    fleet = Fleet(curves)
+    positions = [fleet.at(np.repeat(side, POLISH_POINTS), fine).reshape(len(spec.axes), len(live), POLISH_POINTS)
+                 for side in pair]
     gauge = _leading_gauge(zone_shape(spec), positions[0] - positions[1])
     nearest = np.argmin(gauge, axis=1)
     polished = gauge[np.arange(len(live)), nearest]
@@ -593,7 +625,9 @@ def obstacle_shape(spec: ObstacleSpec) -> Ball | Polytope:
 def _obstacle_gauges(trajs: list[Trajectory], obstacles: tuple[ObstacleSpec, ...], kinds: tuple[str, ...],
                      points_per_interval: int) -> Iterator[tuple[int, int, np.ndarray, dict[str, np.ndarray]]]:
     """Per vehicle and obstacle: the vehicle's dense times while the obstacle exists, and the
-    obstacle's gauge of each interpolant there (< 1 inside)."""
+    obstacle's gauge of each interpolant there (< 1 inside); nothing, and no vehicle evaluated, without obstacles."""
+    if not obstacles:
+        return
     shapes = [obstacle_shape(obs) for obs in obstacles]
     for v, tr in enumerate(trajs):
         times = vehicle_times(tr, points_per_interval)

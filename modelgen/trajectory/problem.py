@@ -158,9 +158,11 @@ def _objective(m: Any, prob: Problem, scenario: Scenario) -> None:
     m.minimize(cost, name="total_time")
 
 
-def initialise(prob: Problem, guesses: list[Trajectory], separating: bool = False) -> None:
+def initialise(prob: Problem, guesses: list[Trajectory], separating: bool = False,
+               pair_rows: np.ndarray | None = None) -> None:
     """Start values of every variable from the guesses, duals included (never zero duals);
-    ``separating``: pair duals as :func:`pair_duals_from` says."""
+    ``separating``: pair duals as :func:`pair_duals_from` says; ``pair_rows``: the rows of
+    ``pairs`` whose duals need start values (None: all; a warm start carries the others')."""
     L, Tr = prob.scaling.length, prob.scaling.time
     guesses = [replace(g, eval_s=v.eval_s) for v, g in zip(prob.vehicles, guesses)]
     for veh, g in zip(prob.vehicles, guesses):
@@ -178,12 +180,18 @@ def initialise(prob: Problem, guesses: list[Trajectory], separating: bool = Fals
     for veh, g in zip(prob.vehicles, guesses):
         if veh.R is not None:
             veh.R.init = g.eval_states()[g.axis_rows(veh.position_names)] / L
-    if prob.pair_y is not None:
+    if prob.pair_y is not None and pair_rows is None:
         prob.pair_y.init = pair_duals_from(prob, guesses, separating)
+    elif prob.pair_y is not None and len(pair_rows):
+        start = prob.pair_y.init.copy()
+        start[pair_rows] = pair_duals_from(prob, guesses, separating, pair_rows)
+        prob.pair_y.init = start
 
 
-def pair_duals_from(prob: Problem, trajs: list[Trajectory], separating: bool = False) -> np.ndarray:
-    """Start values of the pair duals from trajectories: a separating direction at the four corners of each row.
+def pair_duals_from(prob: Problem, trajs: list[Trajectory], separating: bool = False,
+                    rows: np.ndarray | None = None) -> np.ndarray:
+    """Start values of the pair duals from trajectories: a separating direction at the four corners
+    of each row (of ``rows`` of ``pairs`` only, if given; each row's value is its own).
 
     The direction of the corners' mean relative vector (:func:`initial.initial_duals`), or with
     ``separating``, where it gives a larger smallest corner value, the best dual of the corners
@@ -194,7 +202,7 @@ def pair_duals_from(prob: Problem, trajs: list[Trajectory], separating: bool = F
     direction is kept, which Table I is measured from.
     """
     L, Tr = prob.scaling.length, prob.scaling.time
-    pairs = prob.pairs
+    pairs = prob.pairs if rows is None else prob.pairs[rows]
     trajs = [replace(tr, eval_s=v.eval_s) for v, tr in zip(prob.vehicles, trajs)]
     points = [_scaled_eval(tr, prob.zone.axes, np.arange(v.ne), L, Tr) for v, tr in zip(prob.vehicles, trajs)]
     offsets = np.concatenate([[0], np.cumsum([v.ne for v in prob.vehicles])])

@@ -9,6 +9,7 @@ that the last one is the answer. Every stage here runs under the case's :class:`
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
@@ -161,9 +162,10 @@ def first_inputs(clock: StageClock, sc: Scenario, plan: RoundPlan, guesses: list
 def build_round(clock: StageClock, sc: Scenario, plan: RoundPlan, inputs: RoundInputs,
                 guesses: list[Trajectory]) -> tuple[problem.Problem, WarmStart | None]:
     """The round's NLP, started from the guesses or from the previous round's primal-dual point;
-    the vehicles the plan fixes fly their given trajectories."""
+    the vehicles the plan fixes fly their given trajectories. The ``build`` stage's time includes the start point."""
     prob = clock.timed("build", lambda: problem.build(sc, eval_s=inputs.eval_s, pairs=inputs.pairs, fixed=plan.fixed),
                        build_line)
+    started = time.perf_counter()
     previous = inputs.previous
     if previous is None:
         problem.initialise(prob, guesses, separating=plan.in_rounds)
@@ -171,6 +173,7 @@ def build_round(clock: StageClock, sc: Scenario, plan: RoundPlan, inputs: RoundI
     else:
         start = rounds.carry_over(previous.problem, previous.result, prob, previous.trajectories)
     problem.fix_vehicles(prob)
+    clock.add_time("build", time.perf_counter() - started)
     return prob, start
 
 

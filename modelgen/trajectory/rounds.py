@@ -121,8 +121,8 @@ def carry_over(old: problem.Problem, result: Result, new: problem.Problem, trajs
     started a random encounter's refined NLP where Ipopt's restoration phase failed (seed 88).
     Multipliers of new rows are unknown (NaN: zero in the warm start).
     """
-    problem.initialise(new, trajs, separating=True)
     rows = _RowMatch(old, new)
+    problem.initialise(new, trajs, separating=True, pair_rows=rows.fresh_pairs)
     x = np.concatenate([var.init.reshape(-1) for var in new.model.variables.values()])
     lower, upper = np.full(new.model.n_vars, np.nan), np.full(new.model.n_vars, np.nan)
     old_lower, old_upper = result.lower_multipliers_flat, result.upper_multipliers_flat
@@ -146,6 +146,7 @@ class _RowMatch:
         whole = np.flatnonzero((named[:, 2:] >= 0).all(axis=1))
         pairs_old, pairs_new = _shared_rows(old.pairs, named[whole])
         self.pairs = pairs_old, whole[pairs_new]
+        self.fresh_pairs = np.setdiff1d(np.arange(len(new.pairs)), self.pairs[1])   # the rows no old row stands for
         self.positions = {v.R.name: v.index for v in new.vehicles if v.R is not None}
 
     def carry(self, target: np.ndarray, source: np.ndarray, name: str, item: Any, before: Any) -> None:

@@ -175,6 +175,20 @@ def test_prepared_interpolants_match_the_trajectory_interpolants():
                                    rtol=0, atol=1e-11)
 
 
+def test_fleet_gives_each_vehicles_own_numbers_across_grids():
+    trajs = _random_vehicles()   # two grids: 2 elements of 5 CGL nodes, 3 of 6 LGL nodes
+    curves = [checks.Interpolant(tr, ("x", "y")) for tr in trajs]
+    rng = np.random.default_rng(5)
+    vehicles = rng.integers(0, len(trajs), 4000)
+    t = rng.uniform(-3.0, 40.0, 4000)   # also outside the horizons, where both clamp
+    t[:len(trajs) * 4] = np.concatenate([[tr.t0, tr.tf, tr.t0 + tr.T * b, tr.t0 + tr.T * 0.5]
+                                         for tr, b in zip(trajs, (0.5, 1 / 3, 2 / 3, 0.5, 0.5))])   # element bounds
+    vehicles[:len(trajs) * 4] = np.repeat(np.arange(len(trajs)), 4)
+    got = checks.Fleet(curves).at(vehicles, t)
+    for v, curve in enumerate(curves):
+        np.testing.assert_array_equal(got[:, vehicles == v], curve(t[vehicles == v]))
+
+
 def test_separation_agrees_with_a_per_pair_reference(monkeypatch):
     trajs = _random_vehicles()
     for spec in (SEPARATION, SeparationSpec("box", 1.5, ("x", "y"), False, 0.0)):
