@@ -502,7 +502,8 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
     _check_suffixes(suffixes, model)
     labelled = names or (comments and not binary)
     rows = row_names(model, lay) if labelled else None
-    cols = column_names(model)[lay.var_perm] if labelled else None
+    model_cols = column_names(model) if labelled else None   # in model order; cols in .nl order
+    cols = model_cols[lay.var_perm] if labelled else None
     header = render_template("nl_header.j2", **header_counts(lay, model, binary, rows if names else None,
                                                             cols if names else None))
     targets = {".nl": Path(f"{stub_path}.nl")}
@@ -518,7 +519,7 @@ def write_nl(model: Model, stub: str | os.PathLike[str], binary: bool = False, c
             out.write(header.encode("ascii"))
             text_comments = comments and not binary
             back = (_Binary(out, lay.var_rank) if binary else
-                    _Text(out, lay.var_rank, column_names(model) if comments else None, rows if comments else None))
+                    _Text(out, lay.var_rank, model_cols if comments else None, rows if comments else None))
             _write_body(back, model, lay, rows if text_comments else None, cols if text_comments else None, dual_init,
                         suffixes)
         if names:
