@@ -112,7 +112,6 @@ class Fleet:
     CHUNK = 1 << 18  # times evaluated at once: bounds the gathered coefficients' memory
 
     def __init__(self, curves: list[Interpolant]):
-        self.curves = curves
         rows = curves[0].rows if curves else 0
         self.elements = max((c.coefficients.shape[1] for c in curves), default=1)
         terms = max((c.coefficients.shape[2] for c in curves), default=1)
@@ -220,8 +219,8 @@ def _pair_gauges(trajs: list[Trajectory], spec: SeparationSpec, curves: list[Int
     owned = [vehicle_times(tr, points_per_interval) for tr in trajs]
     width = max(len(t) for t in owned)
     padded = np.array([np.pad(t, (0, width - len(t)), mode="edge") for t in owned])
-    own = np.array([curve(t) for curve, t in zip(curves, padded)])
     fleet = Fleet(curves)
+    own = _evaluated(fleet, np.arange(len(curves)), padded)
     start_times = np.array([tr.t0 for tr in trajs]) - 1e-9
     end_times = np.array([tr.tf for tr in trajs]) + 1e-9
     chunk = max(1, SAMPLE_BUDGET // (2 * width))
